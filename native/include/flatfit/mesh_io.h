@@ -1,0 +1,35 @@
+// Reading meshes (OBJ, PLY, OFF, STL through OpenMesh's readers) and writing results (OBJ).
+//
+// Reading keeps the raw polygon soup: no face is dropped or repaired, so that validation
+// (mesh.h) sees exactly what is in the file. Polygons with more than three corners are kept in
+// `polygonSizes` so the caller can refuse them with a clear message.
+//
+// The result file contract (ARCHITECTURE.md): `v x y z` (M), `vt u v` (D, one per vertex, same
+// order) and `f a/a b/b c/c`, 1-based, written with 17 significant digits.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "flatfit/mesh.h"
+
+namespace flatfit {
+
+struct MeshData {
+  MatrixX3d V;                    // #V by 3
+  MatrixX3i F;                    // #F by 3 (triangles only; see polygonSizes)
+  MatrixX2d U;                    // #V by 2 when the file has one texture coordinate per vertex
+  std::vector<int> polygonFaces;  // indices (in file order) of faces with more than 3 corners
+  int numFileFaces = 0;           // faces in the file, triangles and polygons
+  bool hasTexcoords() const { return U.rows() == V.rows() && V.rows() > 0; }
+};
+
+// Throws std::runtime_error with a clear message when the file is missing, unreadable, of an
+// unknown format, or holds polygons with more than three corners (unless allowPolygons).
+MeshData readMesh(const std::string& path, bool allowPolygons = false);
+
+// Writes M and D per the file contract; throws std::runtime_error when the file can't be written.
+void writeResultObj(const std::string& path, const MatrixX3d& V, const MatrixX2d& U,
+                    const MatrixX3i& F, const std::string& header = "");
+
+}  // namespace flatfit

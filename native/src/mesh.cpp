@@ -1,0 +1,452 @@
+#include "flatfit/mesh.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numeric>
+#include <sstream>
+#include <unordered_map>
+
+namespace flatfit {
+namespace {
+
+// Directed half-edge key (from, to) packed into 64 bits.
+inline std::uint64_t key(int a, int b) {
+  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) << 32) |
+         static_cast<std::uint32_t>(b);
+}
+
+std::string listIndices(const std::vector<int>& idx, std::size_t shown = 8) {
+  std::ostringstream s;
+  for (std::size_t i = 0; i < idx.size() && i < shown; ++i) s << (i ? ", " : "") << idx[i];
+  if (idx.size() > shown) s << ", ... (" << idx.size() << " in all)";
+  return s.str();
+}
+
+MeshCheck fail(MeshProblem p, std::string msg, std::vector<int> vertices, std::vector<int> faces) {
+  MeshCheck c;
+  c.problem = p;
+  c.message = std::move(msg);
+  c.vertices = std::move(vertices);
+  c.faces = std::move(faces);
+  return c;
+}
+
+// Union-find over faces, for connected components.
+struct DisjointSets {
+  std::vector<int> parent;
+  explicit DisjointSets(int n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
+  int find(int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  }
+  void unite(int a, int b) { parent[find(a)] = find(b); }
+};
+
+// Boundary loops from the boundary half-edges (those without a twin). Assumes a manifold,
+// oriented mesh whose boundary vertices have one outgoing boundary half-edge each.
+std::vector<std::vector<int>> boundaryLoops(const std::unordered_map<int, int>& nextOnBoundary) {
+  std::vector<std::vector<int>> loops;
+  std::unordered_map<int, char> seen;
+  std::vector<int> starts;
+  for (const auto& kv : nextOnBoundary) starts.push_back(kv.first);
+  std::sort(starts.begin(), starts.end());
+  for (int s : starts) {
+    if (seen.count(s)) continue;
+    std::vector<int> loop;
+    int v = s;
+    while (!seen.count(v)) {
+      seen[v] = 1;
+      loop.push_back(v);
+      v = nextOnBoundary.at(v);
+    }
+    loops.push_back(std::move(loop));
+  }
+  return loops;
+}
+
+}  // namespace
+
+const char* problemName(MeshProblem p) {
+  switch (p) {
+    case MeshProblem::None: return "ok";
+    case MeshProblem::Empty: return "empty";
+    case MeshProblem::IndexOutOfRange: return "index_out_of_range";
+    case MeshProblem::NonFiniteCoordinate: return "non_finite_coordinate";
+    case MeshProblem::DegenerateFace: return "degenerate_face";
+    case MeshProblem::DuplicateFace: return "duplicate_face";
+    case MeshProblem::NonManifoldEdge: return "non_manifold_edge";
+    case MeshProblem::InconsistentOrientation: return "inconsistent_orientation";
+    case MeshProblem::NonManifoldVertex: return "non_manifold_vertex";
+    case MeshProblem::SeveralComponents: return "several_components";
+    case MeshProblem::Closed: return "closed";
+    case MeshProblem::SeveralBoundaryLoops: return "several_boundary_loops";
+    case MeshProblem::NotADisk: return "not_a_disk";
+  }
+  return "unknown";
+}
+
+double boundingBoxDiagonal(const MatrixX3d& V) {
+  if (V.rows() == 0) return 0.0;
+  return (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
+}
+
+double surfaceArea(const MatrixX3d& V, const MatrixX3i& F) {
+  double a = 0;
+  for (int f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector3d e1 = V.row(F(f, 1)) - V.row(F(f, 0));
+    const Eigen::Vector3d e2 = V.row(F(f, 2)) - V.row(F(f, 0));
+    a += 0.5 * e1.cross(e2).norm();
+  }
+  return a;
+}
+
+double boundaryLength(const MatrixX3d& V, const std::vector<int>& loop) {
+  double l = 0;
+  for (std::size_t i = 0; i < loop.size(); ++i)
+    l += (V.row(loop[(i + 1) % loop.size()]) - V.row(loop[i])).norm();
+  return l;
+}
+
+double Patch::diagonal() const { return boundingBoxDiagonal(V); }
+
+MeshCheck checkPatch(const MatrixX3d& V, const MatrixX3i& F) {
+  const int nv = static_cast<int>(V.rows());
+  const int nf = static_cast<int>(F.rows());
+  if (nv == 0 || nf == 0)
+    return fail(MeshProblem::Empty,
+                "The mesh is empty (" + std::to_string(nv) + " vertices, " + std::to_string(nf) +
+                    " faces). Select a mesh object with at least one triangle.",
+                {}, {});
+
+  // Index range.
+  std::vector<int> badFaces;
+  for (int f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k)
+      if (F(f, k) < 0 || F(f, k) >= nv) {
+        badFaces.push_back(f);
+        break;
+      }
+  if (!badFaces.empty())
+    return fail(MeshProblem::IndexOutOfRange,
+                "Faces " + listIndices(badFaces) + " refer to vertices outside 0.." +
+                    std::to_string(nv - 1) + ". The file is corrupt: re-export it.",
+                {}, badFaces);
+
+  std::vector<char> referenced(nv, 0);
+  for (int f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) referenced[F(f, k)] = 1;
+
+  // Coordinates of referenced vertices must be finite.
+  std::vector<int> badVerts;
+  for (int v = 0; v < nv; ++v)
+    if (referenced[v] && !V.row(v).allFinite()) badVerts.push_back(v);
+  if (!badVerts.empty())
+    return fail(MeshProblem::NonFiniteCoordinate,
+                "Vertices " + listIndices(badVerts) +
+                    " have NaN or infinite coordinates. Delete or move them.",
+                badVerts, {});
+
+  // Zero-area faces: the cross product is negligible against the longest edge (covers repeated
+  // vertices, coincident positions and needles whose angles vanish in double precision).
+  for (int f = 0; f < nf; ++f) {
+    const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+    const double longest = std::max({(b - a).squaredNorm(), (c - b).squaredNorm(), (a - c).squaredNorm()});
+    const double twiceArea = (b - a).cross(c - a).norm();
+    if (F(f, 0) == F(f, 1) || F(f, 1) == F(f, 2) || F(f, 0) == F(f, 2) || longest == 0.0 ||
+        twiceArea <= 1e-12 * longest)
+      badFaces.push_back(f);
+  }
+  if (!badFaces.empty()) {
+    std::vector<int> vs;
+    for (int f : badFaces)
+      for (int k = 0; k < 3; ++k) vs.push_back(F(f, k));
+    std::sort(vs.begin(), vs.end());
+    vs.erase(std::unique(vs.begin(), vs.end()), vs.end());
+    return fail(MeshProblem::DegenerateFace,
+                std::to_string(badFaces.size()) + " faces have zero area (faces " +
+                    listIndices(badFaces) +
+                    "). Merge by distance or dissolve degenerate faces, then try again.",
+                vs, badFaces);
+  }
+
+  // Duplicate faces (same vertex set).
+  {
+    std::vector<std::pair<std::array<int, 3>, int>> sorted(nf);
+    for (int f = 0; f < nf; ++f) {
+      std::array<int, 3> t{F(f, 0), F(f, 1), F(f, 2)};
+      std::sort(t.begin(), t.end());
+      sorted[f] = {t, f};
+    }
+    std::sort(sorted.begin(), sorted.end());
+    for (int i = 1; i < nf; ++i)
+      if (sorted[i].first == sorted[i - 1].first) {
+        badFaces.push_back(sorted[i - 1].second);
+        badFaces.push_back(sorted[i].second);
+      }
+    if (!badFaces.empty()) {
+      std::sort(badFaces.begin(), badFaces.end());
+      badFaces.erase(std::unique(badFaces.begin(), badFaces.end()), badFaces.end());
+      return fail(MeshProblem::DuplicateFace,
+                  "Faces " + listIndices(badFaces) +
+                      " are duplicates (same three vertices). Delete the duplicates.",
+                  {}, badFaces);
+    }
+  }
+
+  // Edges: non-manifold (3+ faces) and orientation (a directed half-edge used twice).
+  std::unordered_map<std::uint64_t, std::vector<int>> undirected;  // min,max -> faces
+  std::unordered_map<std::uint64_t, int> directed;                   // a->b -> face
+  undirected.reserve(3 * nf);
+  directed.reserve(3 * nf);
+  std::vector<int> orientFaces, orientVerts;
+  for (int f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int a = F(f, k), b = F(f, (k + 1) % 3);
+      undirected[key(std::min(a, b), std::max(a, b))].push_back(f);
+      auto [it, inserted] = directed.emplace(key(a, b), f);
+      if (!inserted) {
+        orientFaces.push_back(it->second);
+        orientFaces.push_back(f);
+        orientVerts.push_back(a);
+        orientVerts.push_back(b);
+      }
+    }
+  std::vector<int> nmVerts, nmFaces;
+  for (const auto& kv : undirected)
+    if (kv.second.size() > 2) {
+      nmVerts.push_back(static_cast<int>(kv.first >> 32));
+      nmVerts.push_back(static_cast<int>(kv.first & 0xffffffffu));
+      nmFaces.insert(nmFaces.end(), kv.second.begin(), kv.second.end());
+    }
+  auto sortUnique = [](std::vector<int>& v) {
+    std::sort(v.begin(), v.end());
+    v.erase(std::unique(v.begin(), v.end()), v.end());
+  };
+  if (!nmFaces.empty()) {
+    sortUnique(nmVerts);
+    sortUnique(nmFaces);
+    return fail(MeshProblem::NonManifoldEdge,
+                "Non-manifold edges: " + std::to_string(nmVerts.size() / 2 ? nmVerts.size() : 0) +
+                    " vertices (" + listIndices(nmVerts) +
+                    ") lie on edges shared by three or more faces. Separate or delete the extra "
+                    "faces (Select > Select All by Trait > Non Manifold).",
+                nmVerts, nmFaces);
+  }
+  if (!orientFaces.empty()) {
+    sortUnique(orientFaces);
+    sortUnique(orientVerts);
+    return fail(MeshProblem::InconsistentOrientation,
+                "Faces " + listIndices(orientFaces) +
+                    " are oriented inconsistently with their neighbours (flipped normals). "
+                    "Recalculate normals (Mesh > Normals > Recalculate Outside).",
+                orientVerts, orientFaces);
+  }
+
+  // Non-manifold vertices: the faces around a vertex must form a single fan. Walk the fan
+  // through the corner structure: around v, face f with corner (v -> b) continues into the face
+  // that has the half-edge (b -> v).
+  {
+    std::vector<int> cornerStart(nv + 1, 0);
+    for (int f = 0; f < nf; ++f)
+      for (int k = 0; k < 3; ++k) ++cornerStart[F(f, k) + 1];
+    for (int v = 0; v < nv; ++v) cornerStart[v + 1] += cornerStart[v];
+    std::vector<int> corners(3 * nf), fill(cornerStart.begin(), cornerStart.end() - 1);
+    for (int f = 0; f < nf; ++f)
+      for (int k = 0; k < 3; ++k) corners[fill[F(f, k)]++] = 3 * f + k;
+    std::unordered_map<int, int> faceAt;  // scratch: face -> visited
+    for (int v = 0; v < nv; ++v) {
+      const int n = cornerStart[v + 1] - cornerStart[v];
+      if (n == 0) continue;
+      // Count the faces reached from the first one by crossing edges around v (both ways).
+      faceAt.clear();
+      for (int i = cornerStart[v]; i < cornerStart[v + 1]; ++i) faceAt[corners[i] / 3] = 0;
+      std::vector<int> stack{corners[cornerStart[v]] / 3};
+      faceAt[stack[0]] = 1;
+      int reached = 1;
+      while (!stack.empty()) {
+        const int f = stack.back();
+        stack.pop_back();
+        for (int k = 0; k < 3; ++k) {
+          if (F(f, k) != v) continue;
+          const int next = F(f, (k + 1) % 3), prev = F(f, (k + 2) % 3);
+          for (auto [a, b] : {std::pair{next, v}, std::pair{v, prev}}) {
+            auto it = directed.find(key(a, b));
+            if (it == directed.end()) continue;
+            auto jt = faceAt.find(it->second);
+            if (jt != faceAt.end() && !jt->second) {
+              jt->second = 1;
+              ++reached;
+              stack.push_back(it->second);
+            }
+          }
+        }
+      }
+      if (reached != n) badVerts.push_back(v);
+    }
+    if (!badVerts.empty())
+      return fail(MeshProblem::NonManifoldVertex,
+                  "Non-manifold vertices " + listIndices(badVerts) +
+                      ": the faces around each form several separate fans (surfaces touching at a "
+                      "point). Rip the vertex apart or delete one of the fans.",
+                  badVerts, {});
+  }
+
+  // Connected components (through shared edges).
+  DisjointSets sets(nf);
+  for (const auto& kv : undirected)
+    if (kv.second.size() == 2) sets.unite(kv.second[0], kv.second[1]);
+  {
+    std::unordered_map<int, int> sizes;
+    for (int f = 0; f < nf; ++f) ++sizes[sets.find(f)];
+    if (sizes.size() > 1) {
+      int largest = std::max_element(sizes.begin(), sizes.end(), [](auto& a, auto& b) {
+                      return a.second < b.second;
+                    })->first;
+      for (int f = 0; f < nf; ++f)
+        if (sets.find(f) != largest) badFaces.push_back(f);
+      return fail(MeshProblem::SeveralComponents,
+                  "The mesh has " + std::to_string(sizes.size()) +
+                      " separate parts; flatfit works on one connected patch. " +
+                      std::to_string(badFaces.size()) +
+                      " faces lie outside the largest part: separate them (Mesh > Separate > By "
+                      "Loose Parts) and fit each part on its own.",
+                  {}, badFaces);
+    }
+  }
+
+  // Boundary loops.
+  std::unordered_map<int, int> nextOnBoundary;
+  for (const auto& kv : directed) {
+    const int a = static_cast<int>(kv.first >> 32), b = static_cast<int>(kv.first & 0xffffffffu);
+    if (!directed.count(key(b, a))) nextOnBoundary[a] = b;
+  }
+  if (nextOnBoundary.empty())
+    return fail(MeshProblem::Closed,
+                "The mesh is closed (it has no boundary). flatfit needs an open, disk-shaped "
+                "patch: cut the surface along a seam or delete some faces to open it.",
+                {}, {});
+  const auto loops = boundaryLoops(nextOnBoundary);
+  if (loops.size() > 1) {
+    // Report the vertices of every loop except the longest (the holes).
+    std::size_t outer = 0;
+    for (std::size_t i = 1; i < loops.size(); ++i)
+      if (loops[i].size() > loops[outer].size()) outer = i;
+    for (std::size_t i = 0; i < loops.size(); ++i)
+      if (i != outer) badVerts.insert(badVerts.end(), loops[i].begin(), loops[i].end());
+    return fail(MeshProblem::SeveralBoundaryLoops,
+                "The patch has " + std::to_string(loops.size()) +
+                    " boundary loops (holes); it must have exactly one. Fill the holes (select "
+                    "their edges, press F) or cut the patch so that it becomes a disk.",
+                badVerts, {});
+  }
+
+  // Euler characteristic of a disk is 1; anything else means handles.
+  const int usedVerts = static_cast<int>(std::count(referenced.begin(), referenced.end(), 1));
+  const int chi = usedVerts - static_cast<int>(undirected.size()) + nf;
+  if (chi != 1)
+    return fail(MeshProblem::NotADisk,
+                "The patch is not a topological disk (V - E + F = " + std::to_string(chi) +
+                    ", a disk has 1): it has " + std::to_string((1 - chi) / 2) +
+                    " handle(s). Cut through each handle so that the patch becomes a disk.",
+                {}, {});
+  return {};
+}
+
+Topology buildTopology(int nv, const MatrixX3i& F) {
+  const int nf = static_cast<int>(F.rows());
+  Topology t;
+  std::vector<std::array<int, 4>> half(3 * nf);  // (min, max, face, corner)
+  for (int f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int a = F(f, (k + 1) % 3), b = F(f, (k + 2) % 3);  // edge opposite corner k
+      half[3 * f + k] = {std::min(a, b), std::max(a, b), f, k};
+    }
+  std::sort(half.begin(), half.end());
+  std::vector<std::array<int, 2>> edges;
+  std::vector<std::array<int, 2>> edgeFaces;
+  t.faceEdges.resize(nf, 3);
+  for (std::size_t i = 0; i < half.size(); ++i) {
+    if (i == 0 || half[i][0] != half[i - 1][0] || half[i][1] != half[i - 1][1]) {
+      edges.push_back({half[i][0], half[i][1]});
+      edgeFaces.push_back({half[i][2], -1});
+    } else {
+      edgeFaces.back()[1] = half[i][2];
+    }
+    t.faceEdges(half[i][2], half[i][3]) = static_cast<int>(edges.size()) - 1;
+  }
+  const int ne = static_cast<int>(edges.size());
+  t.edges.resize(ne, 2);
+  t.edgeFaces.resize(ne, 2);
+  for (int e = 0; e < ne; ++e) {
+    t.edges.row(e) << edges[e][0], edges[e][1];
+    t.edgeFaces.row(e) << edgeFaces[e][0], edgeFaces[e][1];
+  }
+
+  // Vertex adjacency (CSR).
+  t.adjacencyStart.assign(nv + 1, 0);
+  for (int e = 0; e < ne; ++e) {
+    ++t.adjacencyStart[edges[e][0] + 1];
+    ++t.adjacencyStart[edges[e][1] + 1];
+  }
+  for (int v = 0; v < nv; ++v) t.adjacencyStart[v + 1] += t.adjacencyStart[v];
+  t.adjacency.resize(2 * ne);
+  std::vector<int> fill(t.adjacencyStart.begin(), t.adjacencyStart.end() - 1);
+  for (int e = 0; e < ne; ++e) {
+    t.adjacency[fill[edges[e][0]]++] = edges[e][1];
+    t.adjacency[fill[edges[e][1]]++] = edges[e][0];
+  }
+
+  // Boundary: boundary half-edges in face orientation, chained into the loop.
+  t.isBoundaryVertex.assign(nv, 0);
+  std::unordered_map<int, int> next;
+  for (int e = 0; e < ne; ++e) {
+    if (edgeFaces[e][1] >= 0) continue;
+    const int f = edgeFaces[e][0];
+    for (int k = 0; k < 3; ++k) {
+      const int a = F(f, k), b = F(f, (k + 1) % 3);
+      if (std::min(a, b) == edges[e][0] && std::max(a, b) == edges[e][1]) next[a] = b;
+    }
+    t.isBoundaryVertex[edges[e][0]] = t.isBoundaryVertex[edges[e][1]] = 1;
+  }
+  if (!next.empty()) {
+    auto loops = boundaryLoops(next);
+    std::size_t outer = 0;
+    for (std::size_t i = 1; i < loops.size(); ++i)
+      if (loops[i].size() > loops[outer].size()) outer = i;
+    t.boundaryLoop = std::move(loops[outer]);
+  }
+  for (int v = 0; v < nv; ++v)
+    if (!t.isBoundaryVertex[v]) t.interiorVertices.push_back(v);
+  return t;
+}
+
+Patch makePatch(const MatrixX3d& V, const MatrixX3i& F) {
+  MeshCheck check = checkPatch(V, F);
+  if (!check.ok()) throw MeshError(std::move(check));
+  const int nv = static_cast<int>(V.rows());
+  std::vector<int> newIndex(nv, -1);
+  std::vector<int> kept;
+  for (int f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) newIndex[F(f, k)] = 0;
+  for (int v = 0; v < nv; ++v)
+    if (newIndex[v] == 0) {
+      newIndex[v] = static_cast<int>(kept.size());
+      kept.push_back(v);
+    }
+  Patch p;
+  p.V.resize(kept.size(), 3);
+  p.inputIndex.resize(kept.size());
+  for (std::size_t i = 0; i < kept.size(); ++i) {
+    p.V.row(i) = V.row(kept[i]);
+    p.inputIndex[i] = kept[i];
+  }
+  p.F.resize(F.rows(), 3);
+  for (int f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) p.F(f, k) = newIndex[F(f, k)];
+  p.topology = buildTopology(p.numVertices(), p.F);
+  return p;
+}
+
+}  // namespace flatfit

@@ -1,0 +1,251 @@
+#include "flatfit/mesh_io.h"
+
+#include <OpenMesh/Core/IO/IOManager.hh>
+#include <OpenMesh/Core/IO/importer/BaseImporter.hh>
+#include <algorithm>
+#include <array>
+#include <cstdlib>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <sys/stat.h>
+
+namespace flatfit {
+namespace {
+
+using OpenMesh::EdgeHandle;
+using OpenMesh::FaceHandle;
+using OpenMesh::HalfedgeHandle;
+using OpenMesh::VertexHandle;
+
+// An OpenMesh importer that records the polygon soup as it is in the file, instead of building
+// a half-edge mesh (which would silently drop non-manifold faces before we can report them).
+class SoupImporter : public OpenMesh::IO::BaseImporter {
+ public:
+  std::vector<Eigen::Vector3d> points;
+  std::vector<std::vector<int>> faces;
+
+  VertexHandle add_vertex(const OpenMesh::Vec3f& p) override { return add_vertex(OpenMesh::Vec3d(p)); }
+  VertexHandle add_vertex(const OpenMesh::Vec3d& p) override {
+    points.emplace_back(p[0], p[1], p[2]);
+    return VertexHandle(static_cast<int>(points.size()) - 1);
+  }
+  VertexHandle add_vertex() override { return add_vertex(OpenMesh::Vec3d(0, 0, 0)); }
+  HalfedgeHandle add_edge(VertexHandle, VertexHandle) override { return HalfedgeHandle(); }
+  FaceHandle add_face(const VHandles& idx) override {
+    std::vector<int> f;
+    for (const auto& vh : idx) f.push_back(vh.idx());
+    faces.push_back(std::move(f));
+    return FaceHandle(static_cast<int>(faces.size()) - 1);
+  }
+  FaceHandle add_face(HalfedgeHandle) override { return FaceHandle(); }
+  void set_point(VertexHandle vh, const OpenMesh::Vec3f& p) override {
+    if (vh.idx() >= 0 && vh.idx() < static_cast<int>(points.size())) points[vh.idx()] = {p[0], p[1], p[2]};
+  }
+  // Attributes flatfit does not use.
+  void add_face_texcoords(FaceHandle, VertexHandle, const std::vector<OpenMesh::Vec2f>&) override {}
+  void add_face_texcoords(FaceHandle, VertexHandle, const std::vector<OpenMesh::Vec3f>&) override {}
+  void set_texcoord(VertexHandle, const OpenMesh::Vec2f&) override {}
+  void set_texcoord(VertexHandle, const OpenMesh::Vec3f&) override {}
+  void set_face_texindex(FaceHandle, int) override {}
+  void set_halfedge(VertexHandle, HalfedgeHandle) override {}
+  void set_normal(VertexHandle, const OpenMesh::Vec3f&) override {}
+  void set_normal(VertexHandle, const OpenMesh::Vec3d&) override {}
+  void set_color(VertexHandle, const OpenMesh::Vec3uc&) override {}
+  void set_color(VertexHandle, const OpenMesh::Vec4uc&) override {}
+  void set_color(VertexHandle, const OpenMesh::Vec3f&) override {}
+  void set_color(VertexHandle, const OpenMesh::Vec4f&) override {}
+  void set_status(VertexHandle, const OpenMesh::Attributes::StatusInfo&) override {}
+  void set_next(HalfedgeHandle, HalfedgeHandle) override {}
+  void set_face(HalfedgeHandle, FaceHandle) override {}
+  void request_face_texcoords2D() override {}
+  void set_texcoord(HalfedgeHandle, const OpenMesh::Vec2f&) override {}
+  void set_texcoord(HalfedgeHandle, const OpenMesh::Vec3f&) override {}
+  void set_status(HalfedgeHandle, const OpenMesh::Attributes::StatusInfo&) override {}
+  void set_color(EdgeHandle, const OpenMesh::Vec3uc&) override {}
+  void set_color(EdgeHandle, const OpenMesh::Vec4uc&) override {}
+  void set_color(EdgeHandle, const OpenMesh::Vec3f&) override {}
+  void set_color(EdgeHandle, const OpenMesh::Vec4f&) override {}
+  void set_status(EdgeHandle, const OpenMesh::Attributes::StatusInfo&) override {}
+  void set_normal(FaceHandle, const OpenMesh::Vec3f&) override {}
+  void set_normal(FaceHandle, const OpenMesh::Vec3d&) override {}
+  void set_color(FaceHandle, const OpenMesh::Vec3uc&) override {}
+  void set_color(FaceHandle, const OpenMesh::Vec4uc&) override {}
+  void set_color(FaceHandle, const OpenMesh::Vec3f&) override {}
+  void set_color(FaceHandle, const OpenMesh::Vec4f&) override {}
+  void set_status(FaceHandle, const OpenMesh::Attributes::StatusInfo&) override {}
+  void add_texture_information(int, std::string) override {}
+  size_t n_vertices() const override { return points.size(); }
+  size_t n_faces() const override { return faces.size(); }
+  size_t n_edges() const override { return 0; }
+
+};
+
+std::string extensionOf(const std::string& path) {
+  const auto dot = path.find_last_of('.');
+  if (dot == std::string::npos) return "";
+  std::string ext = path.substr(dot + 1);
+  std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+  return ext;
+}
+
+// OBJ is parsed here rather than by OpenMesh, whose OBJ reader hands texture coordinates over
+// as float: patterns must keep double precision, or strains recomputed from a result file
+// would carry ~1e-6 of round-off. Handles v, vt and f (v, v/t, v//n, v/t/n, negative indices).
+struct Soup {
+  std::vector<Eigen::Vector3d> points;
+  std::vector<std::vector<int>> faces;
+  std::vector<Eigen::Vector2d> vertexUV;
+  std::vector<char> hasVertexUV;
+};
+
+Soup parseObj(const std::string& path) {
+  std::ifstream in(path);
+  Soup s;
+  std::vector<Eigen::Vector2d> texcoords;
+  std::vector<std::vector<int>> faceTex;
+  std::string line;
+  int lineNo = 0;
+  auto bad = [&](const std::string& what) {
+    return std::runtime_error("cannot read '" + path + "': line " + std::to_string(lineNo) + ": " + what);
+  };
+  while (std::getline(in, line)) {
+    ++lineNo;
+    std::istringstream ls(line);
+    std::string tag;
+    if (!(ls >> tag) || tag[0] == '#') continue;
+    if (tag == "v") {
+      Eigen::Vector3d p;
+      std::string x[3];
+      if (!(ls >> x[0] >> x[1] >> x[2])) throw bad("a vertex needs three coordinates");
+      for (int k = 0; k < 3; ++k) {
+        char* end = nullptr;
+        p[k] = std::strtod(x[k].c_str(), &end);
+        if (end == x[k].c_str() || *end) throw bad("'" + x[k] + "' is not a number");
+      }
+      s.points.push_back(p);
+    } else if (tag == "vt") {
+      Eigen::Vector2d t(0, 0);
+      if (!(ls >> t[0])) throw bad("a texture coordinate needs a number");
+      ls >> t[1];
+      texcoords.push_back(t);
+    } else if (tag == "f") {
+      std::vector<int> f, ft;
+      for (std::string corner; ls >> corner;) {
+        auto resolve = [&](const std::string& tok, std::size_t n) -> int {
+          char* end = nullptr;
+          const long i = std::strtol(tok.c_str(), &end, 10);
+          if (end == tok.c_str() || *end) throw bad("'" + corner + "' is not a face corner");
+          if (i > 0) return static_cast<int>(i - 1);
+          if (i < 0) return static_cast<int>(static_cast<long>(n) + i);
+          return -1;  // index 0 is invalid in OBJ: left for validation to report
+        };
+        const auto slash = corner.find('/');
+        f.push_back(resolve(corner.substr(0, slash), s.points.size()));
+        int t = -1;
+        if (slash != std::string::npos) {
+          const auto slash2 = corner.find('/', slash + 1);
+          const std::string tt = corner.substr(slash + 1, slash2 == std::string::npos ? std::string::npos : slash2 - slash - 1);
+          if (!tt.empty()) t = resolve(tt, texcoords.size());
+        }
+        ft.push_back(t);
+      }
+      if (f.size() < 3) throw bad("a face needs at least three corners");
+      s.faces.push_back(std::move(f));
+      faceTex.push_back(std::move(ft));
+    }
+  }
+  if (in.bad()) throw std::runtime_error("cannot read '" + path + "': I/O error");
+  s.vertexUV.assign(s.points.size(), Eigen::Vector2d(0, 0));
+  s.hasVertexUV.assign(s.points.size(), 0);
+  for (std::size_t f = 0; f < s.faces.size(); ++f)
+    for (std::size_t k = 0; k < s.faces[f].size(); ++k) {
+      const int v = s.faces[f][k], t = faceTex[f][k];
+      if (v >= 0 && v < static_cast<int>(s.points.size()) && t >= 0 && t < static_cast<int>(texcoords.size())) {
+        s.vertexUV[v] = texcoords[t];
+        s.hasVertexUV[v] = 1;
+      }
+    }
+  return s;
+}
+
+Soup readWithOpenMesh(const std::string& path, const std::string& ext) {
+  SoupImporter importer;
+  OpenMesh::IO::Options opt;
+  if (!OpenMesh::IO::IOManager().read(path, importer, opt))
+    throw std::runtime_error("cannot read '" + path + "': the file is not a valid ." + ext + " mesh");
+  return Soup{std::move(importer.points), std::move(importer.faces), {}, {}};
+}
+
+}  // namespace
+
+MeshData readMesh(const std::string& path, bool allowPolygons) {
+  struct stat st {};
+  if (stat(path.c_str(), &st) != 0)
+    throw std::runtime_error("cannot open '" + path + "': no such file");
+  if (!S_ISREG(st.st_mode)) throw std::runtime_error("cannot open '" + path + "': not a file");
+  if (!std::ifstream(path).good())
+    throw std::runtime_error("cannot open '" + path + "': permission denied or unreadable");
+  const std::string ext = extensionOf(path);
+  if (ext != "obj" && ext != "ply" && ext != "off" && ext != "stl")
+    throw std::runtime_error("cannot read '" + path + "': unknown format '." + ext +
+                             "' (flatfit reads .obj, .ply, .off and .stl)");
+
+  const Soup soup = ext == "obj" ? parseObj(path) : readWithOpenMesh(path, ext);
+
+  MeshData m;
+  m.numFileFaces = static_cast<int>(soup.faces.size());
+  m.V.resize(soup.points.size(), 3);
+  for (std::size_t i = 0; i < soup.points.size(); ++i) m.V.row(i) = soup.points[i].transpose();
+  std::vector<std::array<int, 3>> tris;
+  for (std::size_t f = 0; f < soup.faces.size(); ++f) {
+    const auto& poly = soup.faces[f];
+    if (poly.size() == 3) {
+      tris.push_back({poly[0], poly[1], poly[2]});
+    } else {
+      m.polygonFaces.push_back(static_cast<int>(f));
+      if (allowPolygons && poly.size() > 3)  // fan triangulation, for callers that asked for it
+        for (std::size_t k = 1; k + 1 < poly.size(); ++k) tris.push_back({poly[0], poly[k], poly[k + 1]});
+    }
+  }
+  if (!m.polygonFaces.empty() && !allowPolygons) {
+    std::ostringstream s;
+    s << "'" << path << "' has " << m.polygonFaces.size()
+      << " faces that are not triangles (first: face " << m.polygonFaces[0] << " with "
+      << soup.faces[m.polygonFaces[0]].size()
+      << " corners). flatfit needs a triangle mesh: triangulate it first (Blender: Face > "
+         "Triangulate Faces, Ctrl+T).";
+    throw std::runtime_error(s.str());
+  }
+  m.F.resize(tris.size(), 3);
+  for (std::size_t f = 0; f < tris.size(); ++f) m.F.row(f) << tris[f][0], tris[f][1], tris[f][2];
+  if (!soup.points.empty() && !soup.hasVertexUV.empty() &&
+      std::all_of(soup.hasVertexUV.begin(), soup.hasVertexUV.end(), [](char c) { return c; })) {
+    m.U.resize(soup.points.size(), 2);
+    for (std::size_t i = 0; i < soup.points.size(); ++i) m.U.row(i) = soup.vertexUV[i].transpose();
+  }
+  return m;
+}
+
+void writeResultObj(const std::string& path, const MatrixX3d& V, const MatrixX2d& U,
+                    const MatrixX3i& F, const std::string& header) {
+  std::unique_ptr<FILE, int (*)(FILE*)> file(std::fopen(path.c_str(), "w"), &std::fclose);
+  if (!file) throw std::runtime_error("cannot write '" + path + "': check the folder exists and is writable");
+  FILE* out = file.get();
+  std::istringstream lines(header);
+  for (std::string line; std::getline(lines, line);) std::fprintf(out, "# %s\n", line.c_str());
+  for (int i = 0; i < V.rows(); ++i) std::fprintf(out, "v %.17g %.17g %.17g\n", V(i, 0), V(i, 1), V(i, 2));
+  for (int i = 0; i < U.rows(); ++i) std::fprintf(out, "vt %.17g %.17g\n", U(i, 0), U(i, 1));
+  const bool uv = U.rows() == V.rows();
+  for (int f = 0; f < F.rows(); ++f) {
+    const int a = F(f, 0) + 1, b = F(f, 1) + 1, c = F(f, 2) + 1;
+    if (uv)
+      std::fprintf(out, "f %d/%d %d/%d %d/%d\n", a, a, b, b, c, c);
+    else
+      std::fprintf(out, "f %d %d %d\n", a, b, c);
+  }
+  if (std::ferror(out)) throw std::runtime_error("error while writing '" + path + "' (disk full?)");
+}
+
+}  // namespace flatfit
