@@ -2,11 +2,16 @@
 // library, prints or writes results. Every failure is a message on stderr and a non-zero exit.
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
+#include "flatfit/closest_point.h"
 #include "flatfit/mesh.h"
 #include "flatfit/mesh_io.h"
+#include "flatfit/metrics.h"
+#include "flatfit/pipeline.h"
 
 namespace {
 
@@ -43,6 +48,104 @@ int runCheck(const std::string& path) {
   return 0;
 }
 
+json metricsJson(const Metrics& m) {
+  return {
+      {"vertices", m.numVertices},
+      {"faces", m.numFaces},
+      {"edges", m.numEdges},
+      {"max_strain", m.maxStrain},
+      {"mean_strain", m.meanStrain},
+      {"max_strain_edge", m.maxStrainEdge},
+      {"shape_error", m.shape.mean},
+      {"shape_error_over_diagonal", m.shape.meanOverDiagonal},
+      {"max_distance_m_to_p", m.shape.maxMToP},
+      {"max_distance_p_to_m", m.shape.maxPToM},
+      {"boundary_gap", m.boundaryGap},
+      {"boundary_gap_over_diagonal", m.boundaryGapOverDiagonal},
+      {"pattern",
+       {{"flipped", m.pattern.flipped},
+        {"degenerate", m.pattern.degenerate},
+        {"overlaps", m.pattern.overlaps},
+        {"valid", m.pattern.valid()}}},
+  };
+}
+
+Patch readPatch(const std::string& path) {
+  const MeshData data = readMesh(path);
+  return makePatch(data.V, data.F);
+}
+
+int runMetrics(const std::string& patchPath, const std::string& resultPath) {
+  const Patch P = readPatch(patchPath);
+  const MeshData result = readMesh(resultPath);
+  if (!result.hasTexcoords())
+    throw std::runtime_error("'" + resultPath +
+                             "' has no pattern: a result needs one 'vt u v' line per 'v' line and "
+                             "faces written as 'f a/a b/b c/c'");
+  const ClosestPointQuery onP(P.V, P.F);
+  const Metrics m = evaluateResult(P, onP, result.V, result.U, result.F);
+  std::cout << metricsJson(m).dump(2) << "\n";
+  return 0;
+}
+
+struct FitArgs {
+  std::string input, output, report, svg;
+  bool quiet = false;
+  FitOptions options;
+};
+
+json stageJson(const StageReport& s) {
+  return {{"name", s.name},           {"iterations", s.iterations},   {"seconds", s.seconds},
+          {"shape_error_over_diagonal", s.error}, {"max_strain", s.maxStrain}, {"mean_strain", s.meanStrain}};
+}
+
+int runFit(const FitArgs& a) {
+  const Patch P = readPatch(a.input);
+  ProgressCallback progress;
+  if (!a.quiet) {
+    std::string last;
+    progress = [last](const ProgressInfo& info) mutable {
+      if (info.stage != last) std::fprintf(stderr, "flatfit: %s...\n", info.stage.c_str());
+      last = info.stage;
+      return true;
+    };
+  }
+  const FitResult r = fit(P, a.options, progress);
+
+  // The promise is checked on what is written: metrics are recomputed from the output arrays
+  // (written with 17 significant digits, so the file holds exactly these numbers).
+  const ClosestPointQuery onP(P.V, P.F);
+  const Metrics m = evaluateResult(P, onP, r.V, r.U, r.F);
+  std::ostringstream header;
+  header << "flatfit " << a.options.method << " result for " << a.input << "\n"
+         << "max strain " << m.maxStrain << ", E/diagonal " << m.shape.meanOverDiagonal << "\n"
+         << "v: fitted mesh M, vt: flat pattern D at true scale (one per vertex)";
+  writeResultObj(a.output, r.V, r.U, r.F, header.str());
+  if (!a.svg.empty()) writePatternSvg(a.svg, r.U, r.F, P.topology.boundaryLoop);
+
+  json report = {
+      {"input", a.input},
+      {"output", a.output},
+      {"method", a.options.method},
+      {"max_strain_limit", a.options.method == "fl" ? 0.0 : a.options.maxStrain},
+      {"fl_angle_residual", r.angleResidual},
+      {"fl_converged", r.flConverged},
+      {"seconds", r.seconds},
+      {"stages", json::array()},
+      {"metrics", metricsJson(m)},
+  };
+  for (const auto& s : r.stages) report["stages"].push_back(stageJson(s));
+  if (!a.report.empty()) {
+    std::ofstream out(a.report);
+    if (!out) throw std::runtime_error("cannot write '" + a.report + "'");
+    out << report.dump(2) << "\n";
+  }
+  std::printf("%s: %d faces, max strain %.4g %%, mean %.4g %%, E/diagonal %.4g, boundary gap %.3g, %.2f s\n",
+              a.output.c_str(), m.numFaces, 100 * m.maxStrain, 100 * m.meanStrain,
+              m.shape.meanOverDiagonal, m.boundaryGap, r.seconds);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -53,9 +156,41 @@ int main(int argc, char** argv) {
   auto* check = app.add_subcommand("check", "validate a patch: disk topology, no degenerate faces");
   check->add_option("input", checkPath, "mesh file (.obj .ply .off .stl)")->required();
 
+  std::string metricsPatch, metricsResult;
+  auto* metrics = app.add_subcommand("metrics", "all quality metrics of a result against its patch, as JSON");
+  metrics->add_option("patch", metricsPatch, "the input patch P")->required();
+  metrics->add_option("result", metricsResult, "a result OBJ (v = M, vt = D, f a/a b/b c/c)")->required();
+
+  FitArgs fa;
+  auto* fitCmd = app.add_subcommand("fit", "fit a strain-controlled flattenable mesh and its pattern");
+  fitCmd->add_option("input", fa.input, "the patch P (.obj .ply .off .stl)")->required();
+  fitCmd->add_option("-o,--output", fa.output, "result OBJ: v = M, vt = pattern D, f a/a b/b c/c")->required();
+  fitCmd->add_option("--method", fa.options.method, "fl (flattenable mesh only) or direct")
+      ->check(CLI::IsMember({"fl", "direct"}))
+      ->capture_default_str();
+  fitCmd->add_option("--max-strain", fa.options.maxStrain, "strain limit on every edge (0.05 = 5 %)")
+      ->check(CLI::Range(1e-4, 0.5))
+      ->capture_default_str();
+  fitCmd->add_option("--report", fa.report, "write a JSON report (metrics, stages, timings)");
+  fitCmd->add_option("--svg", fa.svg, "write the pattern as an SVG cutting pattern (true scale)");
+  fitCmd->add_option("--fit-tolerance", fa.options.fit.strainTolerance,
+                     "strain tolerance of the isometric fitting (Sec. 2.1)")
+      ->check(CLI::Range(1e-3, 0.5))
+      ->capture_default_str();
+  fitCmd->add_option("--w1", fa.options.fit.fitWeight, "fitting force weight (Eq. 4)")->capture_default_str();
+  fitCmd->add_option("--w2", fa.options.fit.boundaryWeight, "boundary force weight (Eq. 5)")->capture_default_str();
+  fitCmd->add_option("--bending", fa.options.fit.bendingStiffness, "bending (smoothing) stiffness")
+      ->capture_default_str();
+  fitCmd->add_flag("-q,--quiet", fa.quiet, "no progress lines on stderr");
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (*check) return runCheck(checkPath);
+    if (*metrics) return runMetrics(metricsPatch, metricsResult);
+    if (*fitCmd) return runFit(fa);
+  } catch (const FitError& e) {
+    std::cerr << "flatfit: fit failed: " << e.what() << "\n";
+    return kExitInvalid;
   } catch (const MeshError& e) {
     std::cerr << "flatfit: invalid patch: " << e.what() << "\n";
     return kExitInvalid;

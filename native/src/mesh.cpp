@@ -228,10 +228,10 @@ MeshCheck checkPatch(const MatrixX3d& V, const MatrixX3i& F) {
     sortUnique(nmVerts);
     sortUnique(nmFaces);
     return fail(MeshProblem::NonManifoldEdge,
-                "Non-manifold edges: " + std::to_string(nmVerts.size() / 2 ? nmVerts.size() : 0) +
-                    " vertices (" + listIndices(nmVerts) +
-                    ") lie on edges shared by three or more faces. Separate or delete the extra "
-                    "faces (Select > Select All by Trait > Non Manifold).",
+                "Non-manifold edges: faces " + listIndices(nmFaces) +
+                    " share edges with two other faces (edge vertices " + listIndices(nmVerts) +
+                    "). Separate or delete the extra faces (Select > Select All by Trait > Non "
+                    "Manifold).",
                 nmVerts, nmFaces);
   }
   if (!orientFaces.empty()) {

@@ -248,4 +248,33 @@ void writeResultObj(const std::string& path, const MatrixX3d& V, const MatrixX2d
   if (std::ferror(out)) throw std::runtime_error("error while writing '" + path + "' (disk full?)");
 }
 
+void writePatternSvg(const std::string& path, const MatrixX2d& U, const MatrixX3i& F,
+                     const std::vector<int>& loop, bool withTriangles, const std::string& unit) {
+  std::unique_ptr<FILE, int (*)(FILE*)> file(std::fopen(path.c_str(), "w"), &std::fclose);
+  if (!file) throw std::runtime_error("cannot write '" + path + "': check the folder exists and is writable");
+  FILE* out = file.get();
+  const Eigen::RowVector2d lo = U.colwise().minCoeff(), hi = U.colwise().maxCoeff();
+  const Eigen::RowVector2d size = hi - lo;
+  const double pad = 0.02 * size.maxCoeff();
+  const double w = size.x() + 2 * pad, h = size.y() + 2 * pad;
+  // SVG's y axis points down: flip y so the pattern reads as seen from the front.
+  auto X = [&](int v) { return U(v, 0) - lo.x() + pad; };
+  auto Y = [&](int v) { return hi.y() - U(v, 1) + pad; };
+  std::fprintf(out, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%.6g%s\" height=\"%.6g%s\" viewBox=\"0 0 %.9g %.9g\">\n",
+               w, unit.c_str(), h, unit.c_str(), w, h);
+  const double stroke = 0.002 * size.maxCoeff();
+  if (withTriangles) {
+    std::fprintf(out, "<g stroke=\"#9aa7b8\" stroke-width=\"%.6g\" fill=\"none\">\n", 0.4 * stroke);
+    for (int f = 0; f < F.rows(); ++f)
+      std::fprintf(out, "<path d=\"M%.9g %.9gL%.9g %.9gL%.9g %.9gZ\"/>\n", X(F(f, 0)), Y(F(f, 0)),
+                   X(F(f, 1)), Y(F(f, 1)), X(F(f, 2)), Y(F(f, 2)));
+    std::fprintf(out, "</g>\n");
+  }
+  std::fprintf(out, "<path fill=\"none\" stroke=\"#000\" stroke-width=\"%.6g\" d=\"", stroke);
+  for (std::size_t i = 0; i < loop.size(); ++i)
+    std::fprintf(out, "%s%.9g %.9g", i ? "L" : "M", X(loop[i]), Y(loop[i]));
+  std::fprintf(out, "Z\"/>\n</svg>\n");
+  if (std::ferror(out)) throw std::runtime_error("error while writing '" + path + "' (disk full?)");
+}
+
 }  // namespace flatfit

@@ -32,4 +32,11 @@ MeshData readMesh(const std::string& path, bool allowPolygons = false);
 void writeResultObj(const std::string& path, const MatrixX3d& V, const MatrixX2d& U,
                     const MatrixX3i& F, const std::string& header = "");
 
+// Writes the pattern D as an SVG cutting pattern at true scale: the outline (P's boundary loop)
+// as one closed path and, when `withTriangles`, the triangle edges as thin lines. One SVG user
+// unit is one mesh unit; `unitName` (e.g. "mm", "cm") sets the physical size of the document.
+void writePatternSvg(const std::string& path, const MatrixX2d& U, const MatrixX3i& F,
+                     const std::vector<int>& boundaryLoop, bool withTriangles = true,
+                     const std::string& unitName = "");
+
 }  // namespace flatfit

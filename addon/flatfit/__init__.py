@@ -1,0 +1,44 @@
+"""flatfit: strain-controlled flattenable fitting of mesh patches (Blender add-on).
+
+The add-on's bpy-free part (`flatfit.core`) also serves batch scripts outside Blender, so this
+file only imports the bpy-dependent modules when bpy is present.
+"""
+
+bl_info = {
+    "name": "Flatfit",
+    "author": "flatfit developers",
+    "version": (0, 1, 0),
+    "blender": (3, 4, 0),
+    "location": "View3D > Sidebar > Flatfit",
+    "description": "Fit a strain-limited flattenable mesh and its flat cutting pattern to a patch",
+    "category": "Mesh",
+}
+
+try:
+    import bpy  # noqa: F401
+except ImportError:  # imported by a batch script: only flatfit.core is usable
+    bpy = None
+
+if bpy is not None:
+    import importlib
+
+    if "properties" in locals():  # F8 / script reload: pick up edited sources
+        core = importlib.reload(core)  # noqa: F821
+        mesh_io = importlib.reload(mesh_io)  # noqa: F821
+        properties = importlib.reload(properties)  # noqa: F821
+        operators = importlib.reload(operators)  # noqa: F821
+        panels = importlib.reload(panels)  # noqa: F821
+    else:
+        from . import core, mesh_io, operators, panels, properties
+
+    classes = properties.classes + operators.classes + panels.classes
+
+    def register():
+        for cls in classes:
+            bpy.utils.register_class(cls)
+        properties.register_properties()
+
+    def unregister():
+        properties.unregister_properties()
+        for cls in reversed(classes):
+            bpy.utils.unregister_class(cls)

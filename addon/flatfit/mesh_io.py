@@ -1,0 +1,217 @@
+"""bpy <-> numpy for the flatfit add-on: reads triangles in world space, writes positions,
+UV maps, colour / scalar attributes and selections. Only foreach_get / foreach_set and numpy:
+no per-vertex Python loops. The user's mesh data is never changed by the readers.
+"""
+
+from __future__ import annotations
+
+import bmesh
+import bpy
+import numpy as np
+
+
+# --- reading ----------------------------------------------------------------------------------
+
+def sync_edit_mesh(obj: bpy.types.Object) -> None:
+    """In Edit mode, copies the edit-mesh into obj.data so that the readers see the user's edits
+    (geometry is not changed, only brought up to date)."""
+    if obj.mode == 'EDIT':
+        obj.update_from_editmode()
+
+
+def world_matrix(obj: bpy.types.Object) -> np.ndarray:
+    return np.array(obj.matrix_world, dtype=np.float64)
+
+
+def read_positions(me: bpy.types.Mesh, matrix: np.ndarray | None = None) -> np.ndarray:
+    """#V by 3 float64 vertex positions, transformed by the 4x4 `matrix` when given."""
+    n = len(me.vertices)
+    co = np.empty(3 * n, dtype=np.float64)
+    me.vertices.foreach_get("co", co)
+    co = co.reshape(n, 3)
+    if matrix is not None:
+        co = co @ matrix[:3, :3].T + matrix[:3, 3]
+    return co
+
+
+def read_loop_triangles(me: bpy.types.Mesh) -> tuple[np.ndarray, np.ndarray]:
+    """Triangulation of every polygon (quads and n-gons included) without touching the mesh:
+    (#T by 3 int32 vertex indices, #T int32 polygon index of each triangle)."""
+    me.calc_loop_triangles()
+    n = len(me.loop_triangles)
+    tris = np.empty(3 * n, dtype=np.int32)
+    polys = np.empty(n, dtype=np.int32)
+    me.loop_triangles.foreach_get("vertices", tris)
+    me.loop_triangles.foreach_get("polygon_index", polys)
+    return tris.reshape(n, 3), polys
+
+
+def read_object_triangles(obj: bpy.types.Object):
+    """(V world #V by 3 float64, F #T by 3 int32, triangle -> polygon #T int32) of a mesh object.
+    V holds every mesh vertex (loose ones too), so vertex indices are the mesh's own."""
+    sync_edit_mesh(obj)
+    me = obj.data
+    V = read_positions(me, world_matrix(obj))
+    F, tri_poly = read_loop_triangles(me)
+    return V, F, tri_poly
+
+
+# --- selection --------------------------------------------------------------------------------
+
+def _polygon_vertices_edges(me: bpy.types.Mesh, polys: np.ndarray):
+    """Vertex and edge indices used by the given polygons (numpy over the loop arrays)."""
+    npoly, nloop = len(me.polygons), len(me.loops)
+    start = np.empty(npoly, dtype=np.int64)
+    total = np.empty(npoly, dtype=np.int64)
+    me.polygons.foreach_get("loop_start", start)
+    me.polygons.foreach_get("loop_total", total)
+    loop_vert = np.empty(nloop, dtype=np.int64)
+    loop_edge = np.empty(nloop, dtype=np.int64)
+    me.loops.foreach_get("vertex_index", loop_vert)
+    me.loops.foreach_get("edge_index", loop_edge)
+    # Mark the loop ranges [start, start + total) of the chosen polygons with a difference array.
+    marks = np.zeros(nloop + 1, dtype=np.int64)
+    np.add.at(marks, start[polys], 1)
+    np.add.at(marks, start[polys] + total[polys], -1)
+    in_chosen = np.cumsum(marks[:-1]) > 0
+    return np.unique(loop_vert[in_chosen]), np.unique(loop_edge[in_chosen])
+
+
+def select_elements(obj: bpy.types.Object, vertices, polygons) -> None:
+    """Deselects everything, then selects the given vertices and polygons (with the polygons'
+    vertices and edges, so they show in every select mode). Works in Object and Edit mode."""
+    me = obj.data
+    vertices = np.unique(np.asarray(vertices, dtype=np.int64).reshape(-1))
+    polygons = np.unique(np.asarray(polygons, dtype=np.int64).reshape(-1))
+    nv, ne, npoly = len(me.vertices), len(me.edges), len(me.polygons)
+    vertices = vertices[(vertices >= 0) & (vertices < nv)]
+    polygons = polygons[(polygons >= 0) & (polygons < npoly)]
+
+    if obj.mode == 'EDIT':
+        _select_in_edit_mode(obj, vertices, polygons)
+        return
+
+    vsel = np.zeros(nv, dtype=bool)
+    esel = np.zeros(ne, dtype=bool)
+    psel = np.zeros(npoly, dtype=bool)
+    vsel[vertices] = True
+    if polygons.size:
+        pv, pe = _polygon_vertices_edges(me, polygons)
+        vsel[pv] = True
+        esel[pe] = True
+        psel[polygons] = True
+    me.vertices.foreach_set("select", vsel)
+    me.edges.foreach_set("select", esel)
+    me.polygons.foreach_set("select", psel)
+    me.update()
+
+
+def _select_in_edit_mode(obj, vertices: np.ndarray, polygons: np.ndarray) -> None:
+    # BMesh has no bulk selection setter: clear with the operator, then touch only the
+    # offending elements (their number is what the check reports, not the mesh size).
+    bpy.ops.mesh.select_all(action='DESELECT')
+    bm = bmesh.from_edit_mesh(obj.data)
+    bm.verts.ensure_lookup_table()
+    bm.faces.ensure_lookup_table()
+    for i in vertices.tolist():
+        bm.verts[i].select = True
+    for i in polygons.tolist():
+        bm.faces[i].select_set(True)
+    bmesh.update_edit_mesh(obj.data, loop_triangles=False, destructive=False)
+
+
+def read_selection(me: bpy.types.Mesh) -> tuple[np.ndarray, np.ndarray]:
+    """(selected vertex indices, selected polygon indices) of mesh data (Object mode)."""
+    vsel = np.empty(len(me.vertices), dtype=bool)
+    psel = np.empty(len(me.polygons), dtype=bool)
+    me.vertices.foreach_get("select", vsel)
+    me.polygons.foreach_get("select", psel)
+    return np.flatnonzero(vsel), np.flatnonzero(psel)
+
+
+# --- writing (used by the fitting operators) --------------------------------------------------
+
+def write_positions(me: bpy.types.Mesh, V: np.ndarray, matrix: np.ndarray | None = None) -> None:
+    """Sets all vertex positions from #V by 3 world coordinates (inverse of `matrix` applied)."""
+    V = np.asarray(V, dtype=np.float64)
+    if V.shape != (len(me.vertices), 3):
+        raise ValueError(f"positions must be ({len(me.vertices)}, 3), got {V.shape}")
+    if matrix is not None:
+        inv = np.linalg.inv(matrix)
+        V = V @ inv[:3, :3].T + inv[:3, 3]
+    me.vertices.foreach_set("co", np.ascontiguousarray(V, dtype=np.float32).reshape(-1))
+    me.update()
+
+
+def mesh_from_arrays(name: str, V: np.ndarray, F: np.ndarray) -> bpy.types.Mesh:
+    """A new triangle mesh datablock from #V by 3 positions and #F by 3 indices."""
+    V = np.asarray(V, dtype=np.float32)
+    F = np.asarray(F, dtype=np.int32)
+    me = bpy.data.meshes.new(name)
+    me.vertices.add(len(V))
+    me.loops.add(3 * len(F))
+    me.polygons.add(len(F))
+    me.vertices.foreach_set("co", V.reshape(-1))
+    me.loops.foreach_set("vertex_index", F.reshape(-1))
+    me.polygons.foreach_set("loop_start", np.arange(0, 3 * len(F), 3, dtype=np.int32))
+    me.polygons.foreach_set("loop_total", np.full(len(F), 3, dtype=np.int32))
+    me.update(calc_edges=True)
+    me.validate(verbose=False)
+    return me
+
+
+def loop_vertex_indices(me: bpy.types.Mesh) -> np.ndarray:
+    idx = np.empty(len(me.loops), dtype=np.int64)
+    me.loops.foreach_get("vertex_index", idx)
+    return idx
+
+
+def write_uv_per_vertex(me: bpy.types.Mesh, name: str, U: np.ndarray, make_active: bool = True):
+    """Writes one 2D point per vertex (#V by 2) into UV map `name` (created or overwritten).
+    Returns the layer; raises RuntimeError at Blender's UV-map limit."""
+    U = np.asarray(U, dtype=np.float64)
+    if U.shape != (len(me.vertices), 2):
+        raise ValueError(f"UV must be ({len(me.vertices)}, 2), got {U.shape}")
+    layer = me.uv_layers.get(name) or me.uv_layers.new(name=name)
+    if layer is None:
+        raise RuntimeError("The mesh already has the maximum number of UV maps: delete one.")
+    per_loop = U[loop_vertex_indices(me)].astype(np.float32)
+    layer.data.foreach_set("uv", per_loop.reshape(-1))
+    if make_active:
+        me.uv_layers.active = layer
+    me.update()
+    return layer
+
+
+def write_point_colors(me: bpy.types.Mesh, name: str, rgba: np.ndarray, make_active: bool = True):
+    """Writes #V by 4 float RGBA (0..1, linear) into a POINT colour attribute `name`."""
+    rgba = np.asarray(rgba, dtype=np.float32)
+    if rgba.shape != (len(me.vertices), 4):
+        raise ValueError(f"colours must be ({len(me.vertices)}, 4), got {rgba.shape}")
+    attr = me.color_attributes.get(name)
+    if attr is not None and (attr.domain != 'POINT' or attr.data_type != 'FLOAT_COLOR'):
+        me.color_attributes.remove(attr)
+        attr = None
+    if attr is None:
+        attr = me.color_attributes.new(name, 'FLOAT_COLOR', 'POINT')
+    attr.data.foreach_set("color", rgba.reshape(-1))
+    if make_active:
+        me.color_attributes.active_color = attr
+    me.update()
+    return attr
+
+
+def write_point_scalars(me: bpy.types.Mesh, name: str, values: np.ndarray):
+    """Writes #V floats into a POINT FLOAT attribute `name` (e.g. per-vertex strain)."""
+    values = np.asarray(values, dtype=np.float32).reshape(-1)
+    if values.shape != (len(me.vertices),):
+        raise ValueError(f"values must have {len(me.vertices)} entries, got {values.shape}")
+    attr = me.attributes.get(name)
+    if attr is not None and (attr.domain != 'POINT' or attr.data_type != 'FLOAT'):
+        me.attributes.remove(attr)
+        attr = None
+    if attr is None:
+        attr = me.attributes.new(name, 'FLOAT', 'POINT')
+    attr.data.foreach_set("value", values)
+    me.update()
+    return attr

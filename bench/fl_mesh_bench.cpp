@@ -1,0 +1,82 @@
+// FL-mesh processing and planar layout timings on sample patches.
+//
+//   fl_mesh_bench                 # the default set (~1k, ~10k, ~50k faces)
+//   fl_mesh_bench all             # every disk sample in the samples folder
+//   fl_mesh_bench NAME.obj ...    # chosen samples (file names in the samples folder, or paths)
+//
+// Per sample: faces, FL iterations, final max angle residual (rad), converged, max displacement /
+// bounding-box diagonal, FL seconds, then the layout of the FL result: ARAP iterations, max
+// strain, flipped triangles, seconds.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "flatfit/fl_mesh.h"
+#include "flatfit/layout.h"
+#include "flatfit/mesh_io.h"
+
+using namespace flatfit;
+
+namespace {
+
+double seconds(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
+}
+
+void run(const std::string& path) {
+  const std::string name = std::filesystem::path(path).filename().string();
+  Patch P;
+  try {
+    const MeshData d = readMesh(path);
+    P = makePatch(d.V, d.F);
+  } catch (const std::exception& e) {
+    std::printf("%-40s skipped: %s\n", name.c_str(), e.what());
+    return;
+  }
+  auto t0 = std::chrono::steady_clock::now();
+  const FlMeshResult fl = makeFlattenable(P);
+  const double flSeconds = seconds(t0);
+  double bitwise = 0;  // boundary check
+  for (int v = 0; v < P.numVertices(); ++v)
+    if (P.topology.isBoundaryVertex[v] && (fl.V.row(v).array() != P.V.row(v).array()).any())
+      ++bitwise;
+  t0 = std::chrono::steady_clock::now();
+  const LayoutResult lay = layoutPattern(fl.V, P.F);
+  const double laySeconds = seconds(t0);
+  std::printf(
+      "%-40s F=%6d  FL: it=%3d res=%.2e %s disp/diag=%.2e t=%.3fs | layout: it=%3d "
+      "maxStrain=%.2e flips=%d t=%.3fs%s %s\n",
+      name.c_str(), P.numFaces(), fl.iterations, fl.maxAngleResidual,
+      fl.converged ? "conv" : "NOT ", fl.maxDisplacement / P.diagonal(), flSeconds,
+      lay.iterations, lay.maxStrain, lay.flippedTriangles, laySeconds,
+      bitwise ? " BOUNDARY MOVED" : "", fl.message.c_str());
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::string dir = FLATFIT_SAMPLES_DIR;
+  std::vector<std::string> paths;
+  if (argc > 1 && std::string(argv[1]) == "all") {
+    for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+      const std::string n = entry.path().filename().string();
+      if (entry.path().extension() == ".obj" && n.rfind("closed_", 0) != 0 &&
+          (n.rfind("dense_", 0) != 0 || (argc > 2 && std::string(argv[2]) == "dense")))
+        paths.push_back(entry.path().string());
+    }
+    std::sort(paths.begin(), paths.end());
+  } else if (argc > 1) {
+    for (int i = 1; i < argc; ++i)
+      paths.push_back(std::filesystem::exists(argv[i]) ? argv[i] : dir + "/" + argv[i]);
+  } else {
+    for (const char* n : {"garment_tshirt_front_diffavatar.obj", "cap_kitten_head_back.obj",
+                          "garment_dress_front_diffavatar.obj", "body_face_bff.obj"})
+      paths.push_back(dir + "/" + n);
+  }
+  for (const std::string& p : paths) run(p);
+  return 0;
+}

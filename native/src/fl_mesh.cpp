@@ -1,0 +1,258 @@
+#include "flatfit/fl_mesh.h"
+
+#include <Eigen/Geometry>
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace flatfit {
+
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586476925286766559;
+using SpMat = Eigen::SparseMatrix<double>;
+using Triplets = std::vector<Eigen::Triplet<double>>;
+
+// Residuals r = 2*pi - theta(v) at the interior vertices.
+Eigen::VectorXd angleResiduals(const MatrixX3d& X, const MatrixX3i& F,
+                               const std::vector<int>& interior) {
+  const Eigen::VectorXd theta = angleSums(X, F);
+  Eigen::VectorXd r(interior.size());
+  for (std::size_t i = 0; i < interior.size(); ++i) r[i] = kTwoPi - theta[interior[i]];
+  return r;
+}
+
+// Face normals times twice the area.
+MatrixX3d faceCross(const MatrixX3d& X, const MatrixX3i& F) {
+  MatrixX3d C(F.rows(), 3);
+  for (int f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector3d a = X.row(F(f, 0)), b = X.row(F(f, 1)), c = X.row(F(f, 2));
+    C.row(f) = (b - a).cross(c - a).transpose();
+  }
+  return C;
+}
+
+// A trial step is refused when a face turns by more than 90 degrees or loses 95 % of its area.
+bool facesStayValid(const MatrixX3d& before, const MatrixX3d& after) {
+  for (int f = 0; f < before.rows(); ++f) {
+    const double dot = before.row(f).dot(after.row(f));
+    if (!(dot > 0) || after.row(f).squaredNorm() < 0.0025 * before.row(f).squaredNorm())
+      return false;
+  }
+  return true;
+}
+
+// The step metric on one coordinate of the interior displacement d (#interior square):
+//   |d|_H^2 = sum_v w_pos |d_v|^2 / h_v^2 + w_fair sum_edges |d_i - d_j|^2 / l_ij^2,
+// h_v the mean edge length at v and l_ij the edge lengths of P (d = 0 at the boundary).
+SpMat stepMetric(const Patch& P, const std::vector<int>& columnOf, int ni, double wPos,
+                 double wFair) {
+  const Topology& t = P.topology;
+  Triplets trip;
+  for (int v = 0; v < P.numVertices(); ++v) {
+    const int i = columnOf[v];
+    if (i < 0) continue;
+    double sum = 0;
+    for (int a = t.adjacencyStart[v]; a < t.adjacencyStart[v + 1]; ++a)
+      sum += (P.V.row(t.adjacency[a]) - P.V.row(v)).norm();
+    const double h = sum / std::max(1, t.adjacencyStart[v + 1] - t.adjacencyStart[v]);
+    trip.emplace_back(i, i, wPos / (h * h));
+  }
+  for (int e = 0; e < t.numEdges(); ++e) {
+    const int a = columnOf[t.edges(e, 0)], b = columnOf[t.edges(e, 1)];
+    const double w = wFair / (P.V.row(t.edges(e, 0)) - P.V.row(t.edges(e, 1))).squaredNorm();
+    if (a >= 0) trip.emplace_back(a, a, w);
+    if (b >= 0) trip.emplace_back(b, b, w);
+    if (a >= 0 && b >= 0) {
+      trip.emplace_back(a, b, -w);
+      trip.emplace_back(b, a, -w);
+    }
+  }
+  SpMat H(ni, ni);
+  H.setFromTriplets(trip.begin(), trip.end());
+  return H;
+}
+
+// The fixed matrix of the shape update (b) on the interior unknowns:
+// (1 + w_pos) I + w_fair L_I^T L_I, with L the uniform graph Laplacian (all rows).
+SpMat shapeMatrix(const Patch& P, const std::vector<int>& columnOf, int ni, double wPos,
+                  double wFair) {
+  const Topology& t = P.topology;
+  const int nv = P.numVertices();
+  Triplets lt;
+  for (int v = 0; v < nv; ++v) {
+    const int begin = t.adjacencyStart[v], end = t.adjacencyStart[v + 1];
+    const double w = 1.0 / std::max(1, end - begin);
+    if (columnOf[v] >= 0) lt.emplace_back(v, columnOf[v], 1.0);
+    for (int a = begin; a < end; ++a)
+      if (columnOf[t.adjacency[a]] >= 0) lt.emplace_back(v, columnOf[t.adjacency[a]], -w);
+  }
+  SpMat L(nv, ni);
+  L.setFromTriplets(lt.begin(), lt.end());
+  SpMat I(ni, ni);
+  I.setIdentity();
+  SpMat A = (1.0 + wPos) * I;
+  A += wFair * SpMat(L.transpose() * L);
+  return A;
+}
+
+}  // namespace
+
+FlMeshResult makeFlattenable(const Patch& P, const FlMeshOptions& o, const Progress& progress) {
+  const int nv = P.numVertices();
+  if (nv == 0 || P.F.rows() == 0 || P.topology.numVertices() != nv)
+    throw std::invalid_argument(
+        "makeFlattenable: the patch is empty or its topology does not match its vertices; build "
+        "it with makePatch");
+  if (!P.V.allFinite())
+    throw std::invalid_argument("makeFlattenable: the positions contain NaN or Inf");
+  if (!(o.positionWeight > 0) || !(o.fairnessWeight >= 0))
+    throw std::invalid_argument(
+        "makeFlattenable: positionWeight must be > 0 and fairnessWeight >= 0");
+
+  const MatrixX3i& F = P.F;
+  const Topology& t = P.topology;
+  const std::vector<int>& interior = t.interiorVertices;
+  const int ni = static_cast<int>(interior.size());
+  std::vector<int> columnOf(nv, -1);
+  for (int i = 0; i < ni; ++i) columnOf[interior[i]] = i;
+
+  FlMeshResult result;
+  MatrixX3d X = P.V;
+  Eigen::VectorXd r = angleResiduals(X, F, interior);
+  auto maxAbs = [](const Eigen::VectorXd& v) { return v.size() ? v.cwiseAbs().maxCoeff() : 0.0; };
+
+  // Shape update (b): factorised once.
+  Eigen::SimplicialLLT<SpMat> shapeSolver;
+  if (o.shapeIterations > 0 && ni > 0) {
+    shapeSolver.compute(shapeMatrix(P, columnOf, ni, o.positionWeight, o.fairnessWeight));
+    if (shapeSolver.info() != Eigen::Success)
+      throw std::runtime_error("makeFlattenable: the shape-update matrix is not positive definite");
+  }
+
+  // Step (a) solves the quasi-definite KKT system [H Jt; J -mu I] [dx; -lambda] = [0; r]
+  // (H the step metric on all three coordinates), i.e. dx = H^-1 J^T (J H^-1 J^T + mu I)^-1 r.
+  // Its pattern is fixed, so the ordering and symbolic factorisation are computed once.
+  const SpMat H1 = stepMetric(P, columnOf, ni, o.stepPositionWeight, o.stepFairnessWeight);
+  Triplets metricTriplets;
+  for (int c = 0; c < H1.outerSize(); ++c)
+    for (SpMat::InnerIterator e(H1, c); e; ++e)
+      for (int k = 0; k < 3; ++k)
+        metricTriplets.emplace_back(3 * e.row() + k, 3 * e.col() + k, e.value());
+  Eigen::VectorXd hDiag(3 * ni);  // diagonal of H, for the scale of mu
+  for (int i = 0; i < ni; ++i) hDiag.segment<3>(3 * i).setConstant(H1.coeff(i, i));
+  Eigen::SimplicialLDLT<SpMat> kktSolver;
+  bool analysed = false;
+  double damping = o.damping;  // Levenberg-Marquardt mu, relative to mean diag(J diag(H)^-1 J^T)
+
+  for (int it = 0;; ++it) {
+    const double res = maxAbs(r);
+    result.residualHistory.push_back(res);
+    if (res <= o.tolerance) {
+      result.converged = true;
+      break;
+    }
+    if (it >= o.maxIterations) {
+      result.message = "no convergence in " + std::to_string(o.maxIterations) + " iterations";
+      break;
+    }
+    progress.report("fl_mesh", std::min(1.0, static_cast<double>(it) / o.maxIterations));
+
+    // (a) least-norm position estimate, Levenberg-Marquardt damped: mu is lowered after an
+    // accepted full step and raised (shorter steps) after a rejected one.
+    const SpMat J = angleSumJacobian(X, F, interior, columnOf, ni);
+    double scale = 0;
+    for (int c = 0; c < J.outerSize(); ++c)
+      for (SpMat::InnerIterator e(J, c); e; ++e) scale += e.value() * e.value() / hDiag[c];
+    scale = std::max(scale / std::max(1, ni), 1e-300);
+    std::vector<double> shortest(ni, std::numeric_limits<double>::infinity());
+    for (int i = 0; i < ni; ++i)
+      for (int a = t.adjacencyStart[interior[i]]; a < t.adjacencyStart[interior[i] + 1]; ++a)
+        shortest[i] = std::min(shortest[i], (X.row(t.adjacency[a]) - X.row(interior[i])).norm());
+    Triplets kkt = metricTriplets;
+    kkt.reserve(metricTriplets.size() + 2 * J.nonZeros() + ni);
+    for (int c = 0; c < J.outerSize(); ++c)
+      for (SpMat::InnerIterator e(J, c); e; ++e) {
+        kkt.emplace_back(3 * ni + e.row(), c, e.value());
+        kkt.emplace_back(c, 3 * ni + e.row(), e.value());
+      }
+    const std::size_t muStart = kkt.size();
+    for (int i = 0; i < ni; ++i) kkt.emplace_back(3 * ni + i, 3 * ni + i, 0.0);
+    Eigen::VectorXd rhs = Eigen::VectorXd::Zero(4 * ni);
+    rhs.tail(ni) = r;
+
+    const double f0 = r.squaredNorm();
+    const MatrixX3d C0 = faceCross(X, F);
+    MatrixX3d Y = X;
+    Eigen::VectorXd rY;
+    bool accepted = false;
+    while (!accepted && damping <= o.maxDamping) {
+      for (int i = 0; i < ni; ++i)
+        kkt[muStart + i] = Eigen::Triplet<double>(3 * ni + i, 3 * ni + i, -damping * scale);
+      SpMat K(4 * ni, 4 * ni);
+      K.setFromTriplets(kkt.begin(), kkt.end());
+      if (!analysed) {
+        kktSolver.analyzePattern(K);
+        analysed = true;
+      }
+      kktSolver.factorize(K);
+      if (kktSolver.info() != Eigen::Success) {
+        damping *= 10;
+        continue;
+      }
+      Eigen::VectorXd dx = kktSolver.solve(rhs).head(3 * ni);
+      // Per-vertex cap: no vertex moves more than maxStepFraction of its shortest edge.
+      for (int i = 0; i < ni; ++i) {
+        const double move = dx.segment<3>(3 * i).norm();
+        if (move > o.maxStepFraction * shortest[i])
+          dx.segment<3>(3 * i) *= o.maxStepFraction * shortest[i] / move;
+      }
+      // Predicted first-order decrease of |r|^2 along dx, then a few halvings accepting an
+      // Armijo decrease with no flipped or collapsed face.
+      const double slope = 2.0 * r.dot(J * dx);
+      double step = 1.0;
+      for (int k = 0; k <= o.lineSearchHalvings && slope > 0; ++k, step *= 0.5) {
+        for (int i = 0; i < ni; ++i)
+          Y.row(interior[i]) = X.row(interior[i]) + step * dx.segment<3>(3 * i).transpose();
+        if (!facesStayValid(C0, faceCross(Y, F))) continue;
+        rY = angleResiduals(Y, F, interior);
+        if (rY.squaredNorm() <= f0 - 1e-4 * step * slope) {
+          accepted = true;
+          break;
+        }
+      }
+      if (accepted && step == 1.0)
+        damping = std::max(o.damping, 0.1 * damping);
+      else if (!accepted)
+        damping *= 10;
+    }
+    if (!accepted) {
+      result.message =
+          "no step lowers the angle residual any more (a local minimum of |2*pi - theta|^2, or a "
+          "triangle about to collapse)";
+      break;
+    }
+    ++result.iterations;
+
+    // (b) shape update: smooth the displacement and pull it towards P.
+    if (it < o.shapeIterations) {
+      Eigen::MatrixXd d(ni, 3);
+      for (int i = 0; i < ni; ++i) d.row(i) = Y.row(interior[i]) - P.V.row(interior[i]);
+      const Eigen::MatrixXd dNew = shapeSolver.solve(d);
+      for (int i = 0; i < ni; ++i) Y.row(interior[i]) = P.V.row(interior[i]) + dNew.row(i);
+      rY = angleResiduals(Y, F, interior);
+    }
+    X.swap(Y);
+    r.swap(rY);
+  }
+
+  result.maxAngleResidual = maxAbs(r);
+  result.maxDisplacement = nv ? (X - P.V).rowwise().norm().maxCoeff() : 0.0;
+  result.V = std::move(X);
+  return result;
+}
+
+}  // namespace flatfit

@@ -1,0 +1,100 @@
+#include "flatfit/isometric_fit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "flatfit/closest_point.h"
+#include "flatfit/fast_projection.h"
+#include "flatfit/metrics.h"
+
+namespace flatfit {
+namespace {
+
+// E(M,P) / diagonal from closest points already computed for this state.
+double shapeErrorOf(const MatrixX3d& X, const MatrixX3i& F, const std::vector<ClosestPoint>& cp,
+                    double diagonal) {
+  const Eigen::VectorXd A = mixedVoronoiAreas(X, F);
+  double weighted = 0, total = 0;
+  for (int i = 0; i < X.rows(); ++i) {
+    weighted += A[i] * cp[i].distance;
+    total += A[i];
+  }
+  return total > 0 && diagonal > 0 ? weighted / total / diagonal : 0;
+}
+
+}  // namespace
+
+IsometricFitResult fitIsometric(const Patch& P, const ClosestPointQuery& onP, const MatrixX3d& V0,
+                                const MatrixX2d& U, const IsometricFitOptions& opt,
+                                const Progress& progress) {
+  const Topology& topo = P.topology;
+  const int nv = P.numVertices();
+  if (V0.rows() != nv || U.rows() != nv)
+    throw std::invalid_argument("isometric fit: M and D must have one row per vertex of P");
+  const MatrixX2i& edges = topo.edges;
+  Eigen::VectorXd rest(edges.rows());
+  for (int e = 0; e < edges.rows(); ++e) rest[e] = (U.row(edges(e, 0)) - U.row(edges(e, 1))).norm();
+  FastProjection projection(nv, edges, rest);
+
+  const double diag = P.diagonal();
+  const double h = opt.timeStep;
+  IsometricFitResult r;
+  MatrixX3d X = V0;
+  MatrixX3d velocity = MatrixX3d::Zero(nv, 3);
+  MatrixX3d force(nv, 3);
+
+  std::vector<ClosestPoint> cp = onP.queryAll(X, opt.threads);
+  r.initialError = r.error = shapeErrorOf(X, P.F, cp, diag);
+  r.maxStrain = maxEdgeStrain(X, edges, rest);
+  r.V = X;
+  r.errorHistory.push_back(r.error);
+
+  for (int step = 1; step <= opt.maxSteps; ++step) {
+    progress.report("fit", static_cast<double>(step) / opt.maxSteps);
+    // External forces at the current state.
+    for (int v = 0; v < nv; ++v) {
+      if (topo.isBoundaryVertex[v]) {
+        force.row(v) = opt.boundaryWeight * (P.V.row(v) - X.row(v));
+        continue;
+      }
+      const Eigen::Vector3d x = X.row(v).transpose();
+      const Eigen::Vector3d& n = cp[v].normal;
+      Eigen::Vector3d f = opt.fitWeight * (cp[v].point - x).dot(n) * n;
+      if (opt.bendingStiffness > 0) {
+        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+        const int b = topo.adjacencyStart[v], e = topo.adjacencyStart[v + 1];
+        for (int k = b; k < e; ++k) mean += X.row(topo.adjacency[k]).transpose();
+        f += opt.bendingStiffness * (mean / (e - b) - x);
+      }
+      force.row(v) = f.transpose();
+    }
+    velocity = opt.damping * velocity + h * force;
+    MatrixX3d next = X + h * velocity;
+    const auto outcome = projection.project(next, opt.strainTolerance, opt.maxProjectionIterations);
+    r.projectionIterations += outcome.iterations;
+    velocity = (next - X) / h;
+    X = std::move(next);
+    r.steps = step;
+
+    cp = onP.queryAll(X, opt.threads);
+    const double E = shapeErrorOf(X, P.F, cp, diag);
+    r.errorHistory.push_back(E);
+    if (outcome.converged && E < r.error) {
+      r.error = E;
+      r.maxStrain = outcome.maxStrain;
+      r.V = X;
+      r.bestStep = step;
+    }
+    // Stop when the best E of the last `stallWindow` steps is not clearly below the best E before.
+    if (step >= opt.stallWindow) {
+      const auto& h = r.errorHistory;
+      const double bestBefore = *std::min_element(h.begin(), h.end() - opt.stallWindow);
+      const double bestRecent = *std::min_element(h.end() - opt.stallWindow, h.end());
+      if (bestRecent > bestBefore * (1.0 - opt.stallTolerance)) break;
+    }
+  }
+  return r;
+}
+
+}  // namespace flatfit
