@@ -50,9 +50,9 @@ void run(const std::string& path) {
       "%-40s F=%6d  FL: it=%3d res=%.2e %s disp/diag=%.2e t=%.3fs | layout: it=%3d "
       "maxStrain=%.2e flips=%d t=%.3fs%s %s\n",
       name.c_str(), P.numFaces(), fl.iterations, fl.maxAngleResidual,
-      fl.converged ? "conv" : "NOT ", fl.maxDisplacement / P.diagonal(), flSeconds,
-      lay.iterations, lay.maxStrain, lay.flippedTriangles, laySeconds,
-      bitwise ? " BOUNDARY MOVED" : "", fl.message.c_str());
+      fl.converged ? "conv" : "NOT ", fl.maxDisplacement / P.diagonal(), flSeconds, lay.iterations,
+      lay.maxStrain, lay.flippedTriangles, laySeconds, bitwise ? " BOUNDARY MOVED" : "",
+      fl.message.c_str());
   std::fflush(stdout);
 }
 

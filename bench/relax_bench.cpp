@@ -35,12 +35,12 @@ void run(const char* name, const MatrixX3d& V, const MatrixX2d& U, const MatrixX
     const auto t0 = std::chrono::steady_clock::now();
     const PairRelaxResult r = relaxPair(V, U, F, V, topo.isBoundaryVertex, o);
     const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("%-28s V=%5d F=%5d limit %4.1f %%: %3d iterations %7.3f s  max strain %.4f %%"
-                " (from %.2f %%) mean %.4f %%  %s%s\n",
-                name, static_cast<int>(V.rows()), static_cast<int>(F.rows()), 100 * s,
-                r.iterations, sec, 100 * r.maxStrain, 100 * r.initialMaxStrain,
-                100 * r.meanStrain, r.converged ? "converged" : "NOT converged: ",
-                r.converged ? "" : r.stopReason.c_str());
+    std::printf(
+        "%-28s V=%5d F=%5d limit %4.1f %%: %3d iterations %7.3f s  max strain %.4f %%"
+        " (from %.2f %%) mean %.4f %%  %s%s\n",
+        name, static_cast<int>(V.rows()), static_cast<int>(F.rows()), 100 * s, r.iterations, sec,
+        100 * r.maxStrain, 100 * r.initialMaxStrain, 100 * r.meanStrain,
+        r.converged ? "converged" : "NOT converged: ", r.converged ? "" : r.stopReason.c_str());
   }
 }
 

@@ -57,6 +57,8 @@ def addon():
     for me in list(bpy.data.meshes):
         bpy.data.meshes.remove(me)
     bpy.context.scene.flatfit.last_check.clear()
+    bpy.context.scene.flatfit.last_fit.clear()
+    bpy.context.scene.flatfit.property_unset("max_strain")
     yield sys.modules[helpers.ADDON_NAME]
     if bpy.context.object is not None and bpy.context.object.mode != 'OBJECT':
         bpy.ops.object.mode_set(mode='OBJECT')

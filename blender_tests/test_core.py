@@ -111,3 +111,107 @@ def test_native_features():
     assert core.native_available()
     assert core.has_native("check_patch")
     assert not core.has_native("no_such_function")
+
+
+# --- fit_patch ---------------------------------------------------------------------------------
+
+def _curved_grid(n=6, c=0.15):
+    V, quads = helpers.grid(n, n, 2.0)
+    V[:, :2] -= 1.0
+    V[:, 2] = c * (V[:, 0] ** 2 + V[:, 1] ** 2)
+    return V, np.array(helpers.triangles_of(quads), dtype=np.int32)
+
+
+def test_fit_options_defaults_and_validation():
+    assert core.fit_options() == {"method": "direct", "max_strain": 0.05, "fit_tolerance": 0.10,
+                                  "w1": 0.01, "w2": 1.0, "bending": 0.0}
+    assert core.fit_options(method="fl", fit_max_steps=50)["fit_max_steps"] == 50
+    assert core.fit_options(w1=0, w2=0, bending=0)["w1"] == 0.0
+    bad = [dict(method="lscm"), dict(max_strain=0), dict(max_strain=-0.1), dict(max_strain=5.0),
+           dict(max_strain=float("nan")), dict(fit_tolerance=0), dict(w1=-1), dict(w2=float("inf")),
+           dict(bending="a"), dict(fit_max_steps=0), dict(fit_max_steps=2.5), dict(fit_max_steps=True)]
+    for kwargs in bad:
+        with pytest.raises(ValueError):
+            core.fit_options(**kwargs)
+
+
+def test_fit_patch_direct_meets_limit():
+    V, F = _curved_grid()
+    calls = []
+    r = core.fit_patch(V, F, method="direct", max_strain=0.03,
+                       progress=lambda *args: calls.append(args) or True)
+    assert isinstance(r, core.FitResult)
+    assert r.V.shape == V.shape and r.U.shape == (len(V), 2) and r.F.shape == F.shape
+    assert r.input_index.tolist() == list(range(len(V)))
+    assert r.metrics["max_strain"] <= 0.03 + 1e-9 and r.max_strain == 0.03
+    assert r.vertex_strain.shape == (len(V),) and r.vertex_distance.shape == (len(V),)
+    assert [s["name"] for s in r.stages][-1] == "relax"
+    assert calls and all(isinstance(c[0], str) for c in calls)
+    assert "max strain" in r.summary()
+    # The metrics of the result, recomputed through result_metrics, agree.
+    m = core.result_metrics(V, F, r.V, r.U, r.F)
+    assert m["max_strain"] == pytest.approx(r.metrics["max_strain"], abs=1e-12)
+
+
+def test_fit_patch_drops_unreferenced_vertices():
+    V, F = _curved_grid(4)
+    V = np.vstack([V, [[9.0, 9.0, 9.0]]])  # a loose vertex: not in the result
+    r = core.fit_patch(V, F, method="fl")
+    assert len(r.V) == len(V) - 1 and len(V) - 1 not in r.input_index.tolist()
+
+
+def test_fit_patch_cancel():
+    V, F = _curved_grid()
+    with pytest.raises(core.Cancelled):
+        core.fit_patch(V, F, progress=lambda *args: False)
+
+
+def test_fit_patch_progress_exception_is_reraised():
+    V, F = _curved_grid()
+
+    def boom(*args):
+        raise KeyError("from the callback")
+
+    with pytest.raises(KeyError, match="from the callback"):
+        core.fit_patch(V, F, progress=boom)
+
+
+def test_fit_patch_bad_patch_raises_patch_error():
+    V = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], dtype=float)
+    quads = [(0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5)]
+    with pytest.raises(core.PatchError) as info:
+        core.fit_patch(V, helpers.triangles_of(quads))
+    assert info.value.result.problem == "closed" and not info.value.result.ok
+    with pytest.raises(ValueError):
+        core.fit_patch(V, np.zeros((1, 4), dtype=np.int32))
+    with pytest.raises(ValueError):
+        core.fit_patch(TRI_V, TRI_F, progress=42)
+
+
+def test_fit_patch_fit_error(monkeypatch):
+    def failing(V, F, options, progress):
+        raise core.native().FitError("could not reach the strain limit")
+
+    monkeypatch.setattr(core, "_native_fit", failing)
+    V, F = _curved_grid(3)
+    with pytest.raises(core.FitError, match="strain limit"):
+        core.fit_patch(V, F)
+
+
+def test_scatter_rows_and_float32_positions():
+    out = core.scatter_rows(np.array([[1.0, 2.0], [3.0, 4.0]]), [3, 1], 4, 0.0)
+    assert out.tolist() == [[0, 0], [3, 4], [0, 0], [1, 2]]
+    with pytest.raises(ValueError):
+        core.scatter_rows(np.ones((2, 2)), [0, 4], 4, 0.0)
+    M = np.eye(4)
+    M[:3, :3] *= 2.0
+    M[:3, 3] = [0.1, 0.2, 0.3]
+    old_local = np.random.default_rng(1).random((5, 3)).astype(np.float32)
+    old_world = core.world_from_local(old_local, M)
+    new_world = old_world.copy()
+    new_world[2] += 0.5
+    local = core.local_float32(new_world, M, old_world, old_local)
+    assert local.dtype == np.float32
+    keep = [0, 1, 3, 4]
+    assert np.array_equal(local[keep], old_local[keep])  # unmoved rows bit for bit
+    assert np.allclose(core.world_from_local(local, M)[2], new_world[2], atol=1e-6)

@@ -22,7 +22,10 @@ def registered():
     """Which of the add-on's pieces are registered now."""
     return {
         "operator": hasattr(bpy.types, "MESH_OT_flatfit_check"),
+        "fit_operator": hasattr(bpy.types, "MESH_OT_flatfit_fit"),
+        "fl_operator": hasattr(bpy.types, "MESH_OT_flatfit_fl_mesh"),
         "panel": hasattr(bpy.types, "VIEW3D_PT_flatfit_main"),
+        "advanced_panel": hasattr(bpy.types, "VIEW3D_PT_flatfit_advanced"),
         "scene_property": hasattr(bpy.types.Scene, "flatfit")
         or "flatfit" in bpy.types.Scene.bl_rna.properties.keys(),
         "property_groups": any(cls.is_registered for cls in _property_groups()),
@@ -31,7 +34,8 @@ def registered():
 
 def _property_groups():
     return [cls for cls in bpy.types.PropertyGroup.__subclasses__()
-            if cls.__name__ in ("FLATFIT_PG_settings", "FLATFIT_PG_check_result")]
+            if cls.__name__ in ("FLATFIT_PG_settings", "FLATFIT_PG_check_result",
+                                "FLATFIT_PG_fit_result")]
 
 
 def test_bl_info(addon):

@@ -159,3 +159,203 @@ def require_patch(V, F) -> CheckResult:
     if not result.ok:
         raise PatchError(result)
     return result
+
+
+# --- fitting ----------------------------------------------------------------------------------
+
+FIT_METHODS = ("fl", "direct")  # "fl": FL-mesh processing + layout only (strain ~0, larger
+#                                  shape error); "direct": fit + relax to the strain limit
+
+
+class FitError(RuntimeError):
+    """The fit ran but its result cannot meet its promises (strain limit unreachable, pattern
+    overlap, FL processing did not converge). The message says what to change."""
+
+
+class Cancelled(RuntimeError):
+    """The progress callback asked to stop; nothing was produced."""
+
+
+@dataclasses.dataclass
+class FitResult:
+    """Result of `fit_patch`. Rows of V and U are the caller's vertices ``input_index``
+    (vertices no triangle uses are dropped); F indexes those rows."""
+
+    V: np.ndarray  # #R by 3 float64, the fitted 3D mesh M
+    U: np.ndarray  # #R by 2 float64, the flat pattern D at true scale (same units as V)
+    F: np.ndarray  # #T by 3 int32, same triangles as the input (renumbered)
+    input_index: np.ndarray  # #R int64: row i is the caller's vertex input_index[i]
+    metrics: dict  # see native metrics(): max_strain, mean_strain, shape_error_over_diagonal,
+    #                boundary_gap, vertex_strain (#R), vertex_distance (#R), ...
+    stages: list  # per stage: name, iterations, seconds, shape_error_over_diagonal, max/mean strain
+    seconds: float  # wall time of the native fit
+    angle_residual: float  # max |2 pi - angle sum| of the FL stage (rad)
+    method: str
+    max_strain: float  # the strain limit asked for (fraction)
+
+    @property
+    def vertex_strain(self) -> np.ndarray:
+        """#R per-vertex max strain of the vertex's edges."""
+        return np.asarray(self.metrics["vertex_strain"], dtype=np.float64).reshape(-1)
+
+    @property
+    def vertex_distance(self) -> np.ndarray:
+        """#R per-vertex distance to the input patch."""
+        return np.asarray(self.metrics["vertex_distance"], dtype=np.float64).reshape(-1)
+
+    def summary(self) -> str:
+        m = self.metrics
+        return (f"max strain {100 * m['max_strain']:.3g} %, mean {100 * m['mean_strain']:.3g} %, "
+                f"E/diagonal {m['shape_error_over_diagonal']:.3g}, {self.seconds:.2f} s")
+
+
+def _positive(name: str, value, allow_zero: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not np.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
+        bound = "non-negative" if allow_zero else "positive"
+        raise ValueError(f"{name} must be a finite {bound} number, got {value!r}")
+    return v
+
+
+def fit_options(method: str = "direct", max_strain: float = 0.05, fit_tolerance: float = 0.10,
+                w1: float = 0.01, w2: float = 1.0, bending: float = 0.0,
+                fit_max_steps: int | None = None) -> dict:
+    """The native options dict, validated (ValueError with the allowed range). Strains are
+    fractions (0.05 = 5 %)."""
+    if method not in FIT_METHODS:
+        raise ValueError(f"method must be one of {FIT_METHODS}, got {method!r}")
+    options = {
+        "method": method,
+        "max_strain": _positive("max_strain", max_strain),
+        "fit_tolerance": _positive("fit_tolerance", fit_tolerance),
+        "w1": _positive("w1", w1, allow_zero=True),
+        "w2": _positive("w2", w2, allow_zero=True),
+        "bending": _positive("bending", bending, allow_zero=True),
+    }
+    if options["max_strain"] >= 1.0:
+        raise ValueError(f"max_strain is a fraction (0.05 = 5 %) below 1, got {max_strain!r}")
+    if fit_max_steps is not None:
+        if isinstance(fit_max_steps, bool) or int(fit_max_steps) != fit_max_steps or fit_max_steps < 1:
+            raise ValueError(f"fit_max_steps must be a positive integer, got {fit_max_steps!r}")
+        options["fit_max_steps"] = int(fit_max_steps)
+    return options
+
+
+def _native_fit(V, F, options, progress):
+    """The one call into the native pipeline (a seam for tests)."""
+    return native().fit(V, F, options, progress)
+
+
+def fit_patch(V, F, method: str = "direct", max_strain: float = 0.05, fit_tolerance: float = 0.10,
+              w1: float = 0.01, w2: float = 1.0, bending: float = 0.0,
+              fit_max_steps: int | None = None, progress=None) -> FitResult:
+    """Fits a strain-limited flattenable mesh and its pattern to the patch (V, F).
+
+    progress(stage: str, fraction: float, candidate: int, candidates: int) -> bool is called
+    from the worker (with the GIL held); returning False cancels. It may run in a background
+    thread: the native work releases the GIL.
+
+    Raises ValueError (bad arguments), PatchError (not a valid patch; `.result` names the
+    offending vertices / faces, in the caller's numbering), FitError, Cancelled. An exception
+    raised by `progress` cancels the fit and is re-raised unchanged."""
+    V = as_vertices(V)
+    F = as_faces(F)
+    options = fit_options(method, max_strain, fit_tolerance, w1, w2, bending, fit_max_steps)
+    if progress is not None and not callable(progress):
+        raise ValueError("progress must be callable(stage, fraction, candidate, candidates)")
+    nat = native()
+
+    callback_error = []
+
+    def report(stage, fraction, candidate, candidates):
+        if callback_error:
+            return False
+        try:
+            return progress(stage, fraction, candidate, candidates) is not False
+        except BaseException as err:  # noqa: BLE001 - handed back to the caller below
+            callback_error.append(err)
+            return False
+
+    try:
+        out = _native_fit(V, F, options, report if progress is not None else None)
+    except nat.Cancelled as err:
+        if callback_error:
+            raise callback_error[0] from None
+        raise Cancelled(str(err) or "cancelled") from err
+    except nat.MeshError as err:
+        message, problem, vertices, faces = (tuple(err.args) + ("", "", (), ()))[:4]
+        raise PatchError(CheckResult(
+            ok=False, problem=str(problem or "invalid_patch"), message=str(message),
+            vertices=np.asarray(vertices, dtype=np.int64).reshape(-1),
+            faces=np.asarray(faces, dtype=np.int64).reshape(-1), stats={})) from err
+    except nat.FitError as err:
+        raise FitError(str(err)) from err
+    if callback_error:  # raised on the very last report, after the work was done
+        raise callback_error[0]
+
+    return FitResult(
+        V=np.asarray(out["V"], dtype=np.float64),
+        U=np.asarray(out["U"], dtype=np.float64),
+        F=np.asarray(out["F"], dtype=np.int32),
+        input_index=np.asarray(out["input_index"], dtype=np.int64).reshape(-1),
+        metrics=dict(out["metrics"]),
+        stages=[dict(s) for s in out["stages"]],
+        seconds=float(out["seconds"]),
+        angle_residual=float(out["angle_residual"]),
+        method=options["method"],
+        max_strain=options["max_strain"],
+    )
+
+
+def result_metrics(P_V, P_F, V, U, F) -> dict:
+    """All metrics (ARCHITECTURE.md definitions) of a result (V, U, F) against the patch
+    (P_V, P_F): strains between V and U, shape error against P. Raises ValueError on bad shapes."""
+    P_V = as_vertices(P_V, "P_V")
+    P_F = as_faces(P_F, "P_F")
+    V = as_vertices(V)
+    U = as_pattern(U, len(V))
+    F = as_faces(F)
+    if F.size and (F.min() < 0 or F.max() >= len(V)):
+        raise ValueError(f"F holds indices outside 0..{len(V) - 1}")
+    return native().metrics(P_V, P_F, V, U, F)
+
+
+# --- placing a result into the caller's vertex numbering --------------------------------------
+
+def scatter_rows(values, index, num_rows: int, fill) -> np.ndarray:
+    """A (num_rows, ...) array holding `fill` (broadcast) with rows `index` set to `values`."""
+    values = np.asarray(values)
+    index = np.asarray(index, dtype=np.int64).reshape(-1)
+    if len(values) != len(index):
+        raise ValueError(f"{len(values)} rows for {len(index)} indices")
+    if index.size and (index.min() < 0 or index.max() >= num_rows):
+        raise ValueError(f"row indices outside 0..{num_rows - 1}")
+    fill = np.asarray(fill, dtype=values.dtype)
+    out = np.broadcast_to(fill, (num_rows,) + values.shape[1:]).copy()
+    out[index] = values
+    return out
+
+
+def local_float32(world, matrix, old_world=None, old_local=None) -> np.ndarray:
+    """The float32 local coordinates a Blender mesh stores for world positions `world` (#V by 3)
+    under the 4x4 object `matrix`. Rows equal to `old_world` keep `old_local` bit for bit, so
+    vertices the fit did not move (the boundary) do not pick up round-off."""
+    world = as_vertices(world, "world")
+    matrix = np.asarray(matrix, dtype=np.float64)
+    inv = np.linalg.inv(matrix)
+    local = (world @ inv[:3, :3].T + inv[:3, 3]).astype(np.float32)
+    if old_world is not None and old_local is not None:
+        same = np.all(world == np.asarray(old_world, dtype=np.float64), axis=1)
+        local[same] = np.asarray(old_local, dtype=np.float32)[same]
+    return local
+
+
+def world_from_local(local, matrix) -> np.ndarray:
+    """World positions (float64) of local coordinates under the 4x4 `matrix`, computed the way
+    mesh_io.read_positions does, so metrics of stored data match what a reader sees."""
+    local = np.asarray(local, dtype=np.float64)
+    matrix = np.asarray(matrix, dtype=np.float64)
+    return local @ matrix[:3, :3].T + matrix[:3, 3]

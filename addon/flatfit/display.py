@@ -33,3 +33,12 @@ def show_color_attribute(context) -> None:
             for space in area.spaces:
                 if space.type == 'VIEW_3D':
                     space.shading.color_type = 'VERTEX'
+
+
+def distance_colors(distance) -> np.ndarray:
+    """#V by 4 float32 RGBA for per-vertex distances, blue (0) -> red (the largest distance)."""
+    distance = np.nan_to_num(np.asarray(distance, dtype=np.float64).reshape(-1), nan=0.0)
+    scale = float(distance.max()) if distance.size else 0.0
+    if not scale > 0.0:
+        scale = 1.0  # all zero: all blue
+    return strain_colors(np.clip(distance, 0.0, scale), scale)

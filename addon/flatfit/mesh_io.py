@@ -215,3 +215,28 @@ def write_point_scalars(me: bpy.types.Mesh, name: str, values: np.ndarray):
     attr.data.foreach_set("value", values)
     me.update()
     return attr
+
+
+def write_local_positions(me: bpy.types.Mesh, local: np.ndarray) -> None:
+    """Sets all vertex positions from #V by 3 local (object-space) coordinates as given."""
+    local = np.asarray(local, dtype=np.float32)
+    if local.shape != (len(me.vertices), 3):
+        raise ValueError(f"positions must be ({len(me.vertices)}, 3), got {local.shape}")
+    me.vertices.foreach_set("co", np.ascontiguousarray(local).reshape(-1))
+    me.update()
+
+
+MAX_UV_LAYERS = 8  # Blender's limit per mesh
+
+
+def uv_layer_problem(me: bpy.types.Mesh, name: str) -> str:
+    """Why UV map `name` cannot be written ('' when it can): a new map needs a free slot."""
+    if me.uv_layers.get(name) is not None or len(me.uv_layers) < MAX_UV_LAYERS:
+        return ""
+    return (f"{me.name} already has the maximum of {MAX_UV_LAYERS} UV maps and none is named "
+            f'"{name}": delete one (Object Data properties > UV Maps) and run again')
+
+
+def topology_signature(me: bpy.types.Mesh) -> tuple:
+    """Counts that change when the mesh is edited (to notice edits during a background fit)."""
+    return (len(me.vertices), len(me.edges), len(me.loops), len(me.polygons))

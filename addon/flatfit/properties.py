@@ -37,6 +37,43 @@ class FLATFIT_PG_check_result(bpy.types.PropertyGroup):
                 self.property_unset(key)
 
 
+class FLATFIT_PG_fit_result(bpy.types.PropertyGroup):
+    """Figures of the last successful Make Flattenable / Fit Flattenable (written by the
+    operators from the data as stored in the mesh, shown by the panel). Strains are fractions."""
+
+    done: BoolProperty(name="Done", description="A fit has succeeded in this scene", default=False)
+    object_name: StringProperty(name="Object", description="Object the result was written to")
+    method: StringProperty(name="Method", description='"fl" (Make Flattenable) or "direct" (Fit)')
+    strain_limit: FloatProperty(
+        name="Strain Limit", description="Strain limit of the run (fraction; colour scale of Strain)",
+        min=0.0)
+    max_strain: FloatProperty(
+        name="Max Strain", description="Largest edge strain between the mesh and its pattern (fraction)",
+        min=0.0)
+    mean_strain: FloatProperty(
+        name="Mean Strain", description="Mean edge strain between the mesh and its pattern (fraction)",
+        min=0.0)
+    shape_error_over_diagonal: FloatProperty(
+        name="Shape Error / Diagonal",
+        description="Area-weighted mean distance to the input patch over its bounding-box diagonal",
+        min=0.0)
+    max_distance: FloatProperty(
+        name="Max Distance", description="Largest distance of a vertex to the input patch",
+        subtype='DISTANCE', unit='LENGTH', min=0.0)
+    boundary_gap: FloatProperty(
+        name="Boundary Gap", description="Largest move of a boundary vertex (0: boundary kept)",
+        subtype='DISTANCE', unit='LENGTH', min=0.0)
+    seconds: FloatProperty(name="Time", description="Wall time of the native fit", unit='TIME_ABSOLUTE',
+                           min=0.0)
+    num_vertices: IntProperty(name="Vertices", description="Vertices of the fitted patch", min=0)
+    num_faces: IntProperty(name="Triangles", description="Triangles of the fitted patch", min=0)
+
+    def clear(self):
+        for key in self.bl_rna.properties.keys():
+            if key != "rna_type":
+                self.property_unset(key)
+
+
 class FLATFIT_PG_settings(bpy.types.PropertyGroup):
     """Per-scene settings of flatfit."""
 
@@ -46,12 +83,34 @@ class FLATFIT_PG_settings(bpy.types.PropertyGroup):
                      "the flat pattern (1 % leather, 5 % cotton, 10 % neoprene)"),
         subtype='PERCENTAGE', default=5.0, min=0.1, max=30.0, soft_min=0.5, soft_max=15.0,
         precision=1, step=10)
+    fit_tolerance: FloatProperty(
+        name="Fitting Tolerance",
+        description=("Strain the isometric fitting stage allows before the relaxation brings every "
+                     "edge within Max Strain (paper Sec. 2.1, epsilon). Larger: closer fit, "
+                     "more relaxation"),
+        subtype='PERCENTAGE', default=10.0, min=0.5, max=50.0, precision=1, step=50)
+    w1: FloatProperty(
+        name="Fit Weight (w1)",
+        description=("Weight of the pull towards the input surface in the isometric fitting "
+                     "(paper Eq. 4)"),
+        default=0.01, min=0.0, max=10.0, soft_max=1.0, precision=3, step=0.1)
+    w2: FloatProperty(
+        name="Boundary Weight (w2)",
+        description="Weight of the pull of the boundary towards the input boundary (paper Eq. 5)",
+        default=1.0, min=0.0, max=100.0, soft_max=10.0, precision=2, step=10)
+    bending: FloatProperty(
+        name="Bending",
+        description="Smoothing force on interior vertices during the fitting (0 = off)",
+        default=0.0, min=0.0, max=10.0, soft_max=1.0, precision=3, step=1)
+    last_fit: PointerProperty(
+        type=FLATFIT_PG_fit_result, name="Last Fit",
+        description="Figures of the last successful fit (read only: written by the operators)")
     last_check: PointerProperty(
         type=FLATFIT_PG_check_result, name="Last Check",
         description="Verdict of the last Check Patch (read only: written by the operator)")
 
 
-classes = (FLATFIT_PG_check_result, FLATFIT_PG_settings)
+classes = (FLATFIT_PG_check_result, FLATFIT_PG_fit_result, FLATFIT_PG_settings)
 
 
 def register_properties():

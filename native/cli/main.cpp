@@ -96,7 +96,8 @@ struct FitArgs {
 
 json stageJson(const StageReport& s) {
   return {{"name", s.name},           {"iterations", s.iterations},   {"seconds", s.seconds},
-          {"shape_error_over_diagonal", s.error}, {"max_strain", s.maxStrain}, {"mean_strain", s.meanStrain}};
+          {"shape_error_over_diagonal", s.error}, {"max_strain", s.maxStrain}, {"mean_strain", s.meanStrain},
+          {"boundary_gap_over_diagonal", s.boundaryGap}};
 }
 
 int runFit(const FitArgs& a) {
@@ -105,8 +106,11 @@ int runFit(const FitArgs& a) {
   if (!a.quiet) {
     std::string last;
     progress = [last](const ProgressInfo& info) mutable {
-      if (info.stage != last) std::fprintf(stderr, "flatfit: %s...\n", info.stage.c_str());
-      last = info.stage;
+      const std::string now = info.stage + " " + std::to_string(info.candidate);
+      if (now != last)
+        std::fprintf(stderr, "flatfit: candidate %d/%d: %s\n", info.candidate + 1, info.candidates,
+                     info.stage.c_str());
+      last = now;
       return true;
     };
   }
@@ -132,9 +136,14 @@ int runFit(const FitArgs& a) {
       {"fl_converged", r.flConverged},
       {"seconds", r.seconds},
       {"stages", json::array()},
+      {"best_candidate", r.bestCandidate},
+      {"candidates", json::array()},
       {"metrics", metricsJson(m)},
   };
   for (const auto& s : r.stages) report["stages"].push_back(stageJson(s));
+  for (const auto& c : r.candidates)
+    report["candidates"].push_back({{"index", c.index}, {"ok", c.ok}, {"shape_error_over_diagonal", c.error},
+                                    {"max_strain", c.maxStrain}, {"failure", c.failure}});
   if (!a.report.empty()) {
     std::ofstream out(a.report);
     if (!out) throw std::runtime_error("cannot write '" + a.report + "'");
@@ -181,6 +190,17 @@ int main(int argc, char** argv) {
   fitCmd->add_option("--w2", fa.options.fit.boundaryWeight, "boundary force weight (Eq. 5)")->capture_default_str();
   fitCmd->add_option("--bending", fa.options.fit.bendingStiffness, "bending (smoothing) stiffness")
       ->capture_default_str();
+  fitCmd->add_option("--perturbations", fa.options.perturbations, "N*: perturbed copies tried besides P (Sec. 2.2)")
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
+  fitCmd->add_option("--seed", fa.options.perturb.seed, "random seed of the perturbation")->capture_default_str();
+  fitCmd->add_option("--perturb-magnitude", fa.options.perturb.magnitude,
+                     "max anchor displacement, fraction of the bounding-box diagonal")
+      ->check(CLI::Range(0.0, 0.5))
+      ->capture_default_str();
+  fitCmd->add_option("--anchors", fa.options.perturb.anchors, "anchor count (0 = about sqrt(interior vertices))")
+      ->capture_default_str();
+  fitCmd->add_option("--threads", fa.options.threads, "worker threads (0 = all cores)")->capture_default_str();
   fitCmd->add_flag("-q,--quiet", fa.quiet, "no progress lines on stderr");
 
   CLI11_PARSE(app, argc, argv);

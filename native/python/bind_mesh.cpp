@@ -13,18 +13,22 @@ void bind_mesh(py::module_& m) {
       "check_patch",
       [](const MatrixX3d& V, const MatrixX3i& F) {
         MeshCheck c;
-        py::dict out;
+        Patch p;
         {
           py::gil_scoped_release release;
-          c = checkPatch(V, F);
+          try {
+            p = makePatch(V, F);
+          } catch (const MeshError& e) {
+            c = e.check();
+          }
         }
+        py::dict out;
         out["ok"] = c.ok();
         out["problem"] = problemName(c.problem);
         out["message"] = c.message;
         out["vertices"] = c.vertices;
         out["faces"] = c.faces;
         if (c.ok()) {
-          const Patch p = makePatch(V, F);
           out["num_vertices"] = p.numVertices();
           out["num_faces"] = p.numFaces();
           out["num_edges"] = p.topology.numEdges();

@@ -20,9 +20,9 @@ void checkFaces(const MatrixX3d& V, const MatrixX3i& F) {
   for (int f = 0; f < F.rows(); ++f)
     for (int k = 0; k < 3; ++k)
       if (F(f, k) < 0 || F(f, k) >= nv)
-        throw std::invalid_argument("angle sums: face " + std::to_string(f) +
-                                    " refers to vertex " + std::to_string(F(f, k)) +
-                                    ", out of range for " + std::to_string(nv) + " vertices");
+        throw std::invalid_argument("angle sums: face " + std::to_string(f) + " refers to vertex " +
+                                    std::to_string(F(f, k)) + ", out of range for " +
+                                    std::to_string(nv) + " vertices");
 }
 
 }  // namespace

@@ -209,8 +209,13 @@ bool pointQueryCallback(RTCPointQueryFunctionArguments* args) {
   const MatrixX3d& V = *s->V;
   const MatrixX3i& F = *s->F;
   const int f = static_cast<int>(args->primID);
-  const TrianglePoint t = closestPointOnTriangle(
-      s->p, V.row(F(f, 0)).transpose(), V.row(F(f, 1)).transpose(), V.row(F(f, 2)).transpose());
+  const Vector3d a = V.row(F(f, 0)).transpose(), b = V.row(F(f, 1)).transpose(),
+                 c = V.row(F(f, 2)).transpose();
+  // Embree calls back for every triangle of a leaf that meets the sphere (~25 per query on the
+  // dense shirt); the triangle's own box in double rejects most of them cheaply (-20 % time).
+  const Vector3d lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
+  if ((lo - s->p).cwiseMax(s->p - hi).cwiseMax(0.0).squaredNorm() >= s->best2) return false;
+  const TrianglePoint t = closestPointOnTriangle(s->p, a, b, c);
   if (!(t.squaredDistance < s->best2)) return false;
   s->best2 = t.squaredDistance;
   s->face = f;

@@ -133,20 +133,32 @@ FlMeshResult makeFlattenable(const Patch& P, const FlMeshOptions& o, const Progr
       throw std::runtime_error("makeFlattenable: the shape-update matrix is not positive definite");
   }
 
-  // Step (a) solves the quasi-definite KKT system [H Jt; J -mu I] [dx; -lambda] = [0; r]
-  // (H the step metric on all three coordinates), i.e. dx = H^-1 J^T (J H^-1 J^T + mu I)^-1 r.
-  // Its pattern is fixed, so the ordering and symbolic factorisation are computed once.
+  // Step (a): dx = H^-1 J^T lambda with (J H^-1 J^T + mu I) lambda = r, H the step metric (the
+  // same on x, y and z). H is fixed: factorised once. The dual system is solved by conjugate
+  // gradients preconditioned with (J D^-1 J^T + mu I), D = diag(H), whose pattern is fixed
+  // (symbolic factorisation once); since D^-1 >= H^-1 >= D^-1 / (1 + max eig D^-1 (H - D)),
+  // a few tens of iterations suffice.
   const SpMat H1 = stepMetric(P, columnOf, ni, o.stepPositionWeight, o.stepFairnessWeight);
-  Triplets metricTriplets;
-  for (int c = 0; c < H1.outerSize(); ++c)
-    for (SpMat::InnerIterator e(H1, c); e; ++e)
-      for (int k = 0; k < 3; ++k)
-        metricTriplets.emplace_back(3 * e.row() + k, 3 * e.col() + k, e.value());
-  Eigen::VectorXd hDiag(3 * ni);  // diagonal of H, for the scale of mu
-  for (int i = 0; i < ni; ++i) hDiag.segment<3>(3 * i).setConstant(H1.coeff(i, i));
-  Eigen::SimplicialLDLT<SpMat> kktSolver;
+  Eigen::SimplicialLLT<SpMat> metricSolver;
+  if (ni > 0) {
+    metricSolver.compute(H1);
+    if (metricSolver.info() != Eigen::Success)
+      throw std::runtime_error("makeFlattenable: the step metric is not positive definite");
+  }
+  Eigen::VectorXd dInvSqrt(3 * ni);  // D^-1/2 on the 3*#interior columns
+  for (int i = 0; i < ni; ++i)
+    dInvSqrt.segment<3>(3 * i).setConstant(1.0 / std::sqrt(H1.coeff(i, i)));
+  // H^-1 applied to a 3*#interior vector (vertex-major, coordinates interleaved).
+  auto applyMetricInverse = [&](const Eigen::VectorXd& v) {
+    const Eigen::MatrixXd byCoordinate =
+        Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(v.data(), ni,
+                                                                                    3);
+    Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> w = metricSolver.solve(byCoordinate);
+    return Eigen::VectorXd(Eigen::Map<Eigen::VectorXd>(w.data(), 3 * ni));
+  };
+  Eigen::SimplicialLDLT<SpMat> preconditioner;
   bool analysed = false;
-  double damping = o.damping;  // Levenberg-Marquardt mu, relative to mean diag(J diag(H)^-1 J^T)
+  double damping = o.damping;  // Levenberg-Marquardt mu, relative to mean diag(J D^-1 J^T)
 
   for (int it = 0;; ++it) {
     const double res = maxAbs(r);
@@ -164,25 +176,13 @@ FlMeshResult makeFlattenable(const Patch& P, const FlMeshOptions& o, const Progr
     // (a) least-norm position estimate, Levenberg-Marquardt damped: mu is lowered after an
     // accepted full step and raised (shorter steps) after a rejected one.
     const SpMat J = angleSumJacobian(X, F, interior, columnOf, ni);
-    double scale = 0;
-    for (int c = 0; c < J.outerSize(); ++c)
-      for (SpMat::InnerIterator e(J, c); e; ++e) scale += e.value() * e.value() / hDiag[c];
-    scale = std::max(scale / std::max(1, ni), 1e-300);
+    const SpMat JD = J * dInvSqrt.asDiagonal();
+    const SpMat S0 = JD * JD.transpose();
+    const double scale = std::max(S0.diagonal().mean(), 1e-300);
     std::vector<double> shortest(ni, std::numeric_limits<double>::infinity());
     for (int i = 0; i < ni; ++i)
       for (int a = t.adjacencyStart[interior[i]]; a < t.adjacencyStart[interior[i] + 1]; ++a)
         shortest[i] = std::min(shortest[i], (X.row(t.adjacency[a]) - X.row(interior[i])).norm());
-    Triplets kkt = metricTriplets;
-    kkt.reserve(metricTriplets.size() + 2 * J.nonZeros() + ni);
-    for (int c = 0; c < J.outerSize(); ++c)
-      for (SpMat::InnerIterator e(J, c); e; ++e) {
-        kkt.emplace_back(3 * ni + e.row(), c, e.value());
-        kkt.emplace_back(c, 3 * ni + e.row(), e.value());
-      }
-    const std::size_t muStart = kkt.size();
-    for (int i = 0; i < ni; ++i) kkt.emplace_back(3 * ni + i, 3 * ni + i, 0.0);
-    Eigen::VectorXd rhs = Eigen::VectorXd::Zero(4 * ni);
-    rhs.tail(ni) = r;
 
     const double f0 = r.squaredNorm();
     const MatrixX3d C0 = faceCross(X, F);
@@ -190,20 +190,36 @@ FlMeshResult makeFlattenable(const Patch& P, const FlMeshOptions& o, const Progr
     Eigen::VectorXd rY;
     bool accepted = false;
     while (!accepted && damping <= o.maxDamping) {
-      for (int i = 0; i < ni; ++i)
-        kkt[muStart + i] = Eigen::Triplet<double>(3 * ni + i, 3 * ni + i, -damping * scale);
-      SpMat K(4 * ni, 4 * ni);
-      K.setFromTriplets(kkt.begin(), kkt.end());
+      const double mu = damping * scale;
+      SpMat S = S0;
+      for (int i = 0; i < ni; ++i) S.coeffRef(i, i) += mu;
       if (!analysed) {
-        kktSolver.analyzePattern(K);
+        preconditioner.analyzePattern(S);
         analysed = true;
       }
-      kktSolver.factorize(K);
-      if (kktSolver.info() != Eigen::Success) {
+      preconditioner.factorize(S);
+      if (preconditioner.info() != Eigen::Success) {
         damping *= 10;
         continue;
       }
-      Eigen::VectorXd dx = kktSolver.solve(rhs).head(3 * ni);
+      // Preconditioned conjugate gradients on (J H^-1 J^T + mu I) lambda = r.
+      Eigen::VectorXd lambda = preconditioner.solve(r);  // exact when H is diagonal
+      Eigen::VectorXd res = r - (J * applyMetricInverse(J.transpose() * lambda) + mu * lambda);
+      Eigen::VectorXd z = preconditioner.solve(res), p = z;
+      double rz = res.dot(z);
+      // Inexact Newton: a loose solve while far away, a tight one near convergence.
+      const double stop = std::clamp(r.norm(), o.linearTolerance, 1e-4) * r.norm();
+      for (int k = 0; k < o.maxLinearIterations && res.norm() > stop; ++k) {
+        const Eigen::VectorXd Ap = J * applyMetricInverse(J.transpose() * p) + mu * p;
+        const double alpha = rz / p.dot(Ap);
+        lambda += alpha * p;
+        res -= alpha * Ap;
+        z = preconditioner.solve(res);
+        const double rzNew = res.dot(z);
+        p = z + (rzNew / rz) * p;
+        rz = rzNew;
+      }
+      Eigen::VectorXd dx = applyMetricInverse(J.transpose() * lambda);
       // Per-vertex cap: no vertex moves more than maxStepFraction of its shortest edge.
       for (int i = 0; i < ni; ++i) {
         const double move = dx.segment<3>(3 * i).norm();

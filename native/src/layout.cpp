@@ -115,7 +115,8 @@ MatrixX2d lscm(const MatrixX3d& V, const MatrixX3i& F, const std::vector<LocalTr
     throw std::runtime_error("layoutPattern: the LSCM system is singular (is the mesh connected?)");
   const Eigen::VectorXd z = solver.solve(rhs);
   MatrixX2d U(nv, 2);
-  for (int k = 0; k < 2 * nv; ++k) U(k / 2, k % 2) = freeIndex[k] >= 0 ? z[freeIndex[k]] : pinned[k];
+  for (int k = 0; k < 2 * nv; ++k)
+    U(k / 2, k % 2) = freeIndex[k] >= 0 ? z[freeIndex[k]] : pinned[k];
   return U;
 }
 
@@ -139,7 +140,8 @@ PatternStrain patternStrain(const MatrixX3d& V, const MatrixX2d& U, const Matrix
   for (int e = 0; e < E.rows(); ++e) {
     const double l3 = (V.row(E(e, 0)) - V.row(E(e, 1))).norm();
     const double l2 = (U.row(E(e, 0)) - U.row(E(e, 1))).norm();
-    const double strain = l2 > 0 ? std::abs(l3 / l2 - 1.0) : std::numeric_limits<double>::infinity();
+    const double strain =
+        l2 > 0 ? std::abs(l3 / l2 - 1.0) : std::numeric_limits<double>::infinity();
     s.maxStrain = std::max(s.maxStrain, strain);
     sum += strain;
   }

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 #include <utility>
@@ -34,8 +35,8 @@ void checkEdges(const MatrixX2i& edges, Eigen::Index numVertices) {
     const int a = edges(e, 0), b = edges(e, 1);
     if (a < 0 || b < 0 || a >= numVertices || b >= numVertices || a == b) {
       std::ostringstream s;
-      s << "edge " << e << " = (" << a << ", " << b << ") is out of range or a loop (#V = "
-        << numVertices << ")";
+      s << "edge " << e << " = (" << a << ", " << b
+        << ") is out of range or a loop (#V = " << numVertices << ")";
       throw std::invalid_argument("relax: " + s.str());
     }
   }
@@ -64,32 +65,87 @@ Eigen::Matrix<double, D, D> edgeHessianBlock(const Eigen::Matrix<double, D, 1>& 
 
 // Keeps every triangle of a 2D point set (stored in `state` from `offset`, two coordinates per
 // vertex) on the side of its initial signed area. Triangles of zero initial area are ignored.
+// Rejects 2-D states that are not a valid cutting pattern locally: a triangle that flips or
+// collapses (signed area no longer clearly of its input sign), or a boundary vertex whose corner
+// angles add up to 2 pi or more (its fan folds over itself: the pattern overlaps there even
+// though no triangle flips; this happens at darts, where P's boundary angle is close to 2 pi).
 class FlipGuard {
  public:
   FlipGuard() = default;
-  FlipGuard(const MatrixX3i& F, const Eigen::VectorXd& state, int offset) : F_(&F), offset_(offset) {
+  FlipGuard(const MatrixX3i& F, const Eigen::VectorXd& state, int offset)
+      : F_(&F), offset_(offset) {
     sign_.resize(F.rows());
     for (int f = 0; f < F.rows(); ++f) {
       const double a = area(state, f);
       sign_[f] = a > 0 ? 1 : (a < 0 ? -1 : 0);
     }
+    // Boundary corners: corners whose vertex lies on an edge used by one face only.
+    std::map<std::pair<int, int>, int> count;
+    for (int f = 0; f < F.rows(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        const int a = F(f, k), b = F(f, (k + 1) % 3);
+        ++count[{std::min(a, b), std::max(a, b)}];
+      }
+    int nv = 0;
+    for (int f = 0; f < F.rows(); ++f) nv = std::max(nv, F.row(f).maxCoeff() + 1);
+    std::vector<char> boundary(nv, 0);
+    for (const auto& kv : count)
+      if (kv.second == 1) boundary[kv.first.first] = boundary[kv.first.second] = 1;
+    boundaryVertex_.assign(nv, -1);
+    for (int v = 0; v < nv; ++v)
+      if (boundary[v]) boundaryVertex_[v] = numBoundary_++;
+    for (int f = 0; f < F.rows(); ++f)
+      for (int k = 0; k < 3; ++k)
+        if (boundary[F(f, k)]) boundaryCorners_.push_back(3 * f + k);
+    // Only fans that are fine in the input are guarded (a fan that already folds must be able to
+    // move at all).
+    guardedFan_.assign(numBoundary_, 1);
+    const std::vector<double> sums = boundaryAngleSums(state);
+    for (int b = 0; b < numBoundary_; ++b) guardedFan_[b] = sums[b] < kFullTurn;
   }
   bool flips(const Eigen::VectorXd& state) const {
     if (!F_) return false;
     for (int f = 0; f < F_->rows(); ++f)
-      if (sign_[f] != 0 && !(sign_[f] * area(state, f) > 0)) return true;
+      if (sign_[f] != 0 && !(sign_[f] * area(state, f) > 1e-12 * longestSquared(state, f))) return true;
+    const std::vector<double> sums = boundaryAngleSums(state);
+    for (int b = 0; b < numBoundary_; ++b)
+      if (guardedFan_[b] && sums[b] >= kFullTurn) return true;
     return false;
   }
 
  private:
+  static constexpr double kFullTurn = 2 * M_PI - 1e-9;
+  std::vector<double> boundaryAngleSums(const Eigen::VectorXd& state) const {
+    std::vector<double> sum(numBoundary_, 0.0);
+    for (int c : boundaryCorners_) {
+      const int f = c / 3, k = c % 3;
+      const int a = point((*F_)(f, k)), b = point((*F_)(f, (k + 1) % 3)), d = point((*F_)(f, (k + 2) % 3));
+      const double ux = state(b) - state(a), uy = state(b + 1) - state(a + 1);
+      const double wx = state(d) - state(a), wy = state(d + 1) - state(a + 1);
+      sum[boundaryVertex_[(*F_)(f, k)]] += std::atan2(std::abs(ux * wy - uy * wx), ux * wx + uy * wy);
+    }
+    return sum;
+  }
+  int point(int v) const { return offset_ + 2 * v; }
   double area(const Eigen::VectorXd& s, int f) const {
-    const int a = offset_ + 2 * (*F_)(f, 0), b = offset_ + 2 * (*F_)(f, 1),
-              c = offset_ + 2 * (*F_)(f, 2);
+    const int a = point((*F_)(f, 0)), b = point((*F_)(f, 1)), c = point((*F_)(f, 2));
     return (s(b) - s(a)) * (s(c + 1) - s(a + 1)) - (s(b + 1) - s(a + 1)) * (s(c) - s(a));
+  }
+  double longestSquared(const Eigen::VectorXd& s, int f) const {
+    double m = 0;
+    for (int k = 0; k < 3; ++k) {
+      const int a = point((*F_)(f, k)), b = point((*F_)(f, (k + 1) % 3));
+      m = std::max(m, (s(b) - s(a)) * (s(b) - s(a)) + (s(b + 1) - s(a + 1)) * (s(b + 1) - s(a + 1)));
+    }
+    return m;
   }
   const MatrixX3i* F_ = nullptr;
   int offset_ = 0;
   std::vector<int> sign_;
+  std::vector<int> boundaryVertex_;   // vertex -> boundary slot, -1 inside
+  std::vector<int> boundaryCorners_;  // 3 f + k of corners at boundary vertices
+  std::vector<char> guardedFan_;      // per boundary slot: fan unfolded in the input
+  int numBoundary_ = 0;
 };
 
 // Eq. 6 in one space: term e is (|x_i - x_j| - l_e)^2, state = X row by row.
@@ -105,6 +161,7 @@ struct EdgeLengthProblem {
   FlipGuard guard;
 
   int numTerms() const { return static_cast<int>(edges.rows()); }
+  bool damped(int) const { return true; }
   void termState(int e, int* idx) const {
     for (int c = 0; c < D; ++c) {
       idx[c] = D * edges(e, 0) + c;
@@ -116,8 +173,8 @@ struct EdgeLengthProblem {
     const Eigen::Matrix<double, D, 1> d = x.template head<D>() - x.template tail<D>();
     const double r = d.norm(), f = r - rest(e);
     if (g) {
-      const Eigen::Matrix<double, D, 1> gi =
-          r > 0 ? Eigen::Matrix<double, D, 1>((2 * f / r) * d) : Eigen::Matrix<double, D, 1>::Zero();
+      const Eigen::Matrix<double, D, 1> gi = r > 0 ? Eigen::Matrix<double, D, 1>((2 * f / r) * d)
+                                                   : Eigen::Matrix<double, D, 1>::Zero();
       *g << gi, -gi;
     }
     if (h) {
@@ -129,7 +186,8 @@ struct EdgeLengthProblem {
   double maxStrain(const Eigen::VectorXd& s) const {
     double worst = 0;
     for (int e = 0; e < edges.rows(); ++e) {
-      const double r = (s.template segment<D>(D * edges(e, 0)) - s.template segment<D>(D * edges(e, 1))).norm();
+      const double r =
+          (s.template segment<D>(D * edges(e, 0)) - s.template segment<D>(D * edges(e, 1))).norm();
       const double v = measure == StrainMeasure::CurrentOverRest ? std::abs(r / rest(e) - 1)
                                                                  : std::abs(rest(e) / r - 1);
       worst = std::max(worst, std::isnan(v) ? kInf : v);
@@ -139,30 +197,34 @@ struct EdgeLengthProblem {
   bool flips(const Eigen::VectorXd& s) const { return guard.flips(s); }
 };
 
-// The pair: term e is the squared strain (|v_i - v_j| / |u_i - u_j| - 1)^2, state = [V row by
-// row, U row by row]. With d3 = v_i - v_j, d2 = u_i - u_j, a = |d3|, b = |d2|, r = a/b - 1,
-// n3 = d3/a, n2 = d2/b, P3 = I - n3 n3^T, P2 = I - n2 n2^T:
-//   grad r  = [n3 / b ; -(a / b^2) n2]
-//   Hess r  = [[P3 / (a b), -n3 n2^T / b^2], [-n2 n3^T / b^2, a (2 n2 n2^T - P2) / b^3]]
-//   Hess r^2 = 2 grad r grad r^T + 2 r Hess r   (5 by 5 in (d3, d2)),
-// projected to PSD by clamping its negative eigenvalues at 0; the term's 10 by 10 Hessian on
-// (v_i, v_j, u_i, u_j) is that block times [[1, -1], [-1, 1]]. The energy is +inf when a
-// pattern edge has zero length, which the line search rejects.
-// Why not (|v| - |u|)^2 (Eq. 6 with D free too): it is minimised by collapsing a region of M and
-// D together (both lengths -> 0), and the solver does exactly that on finer meshes (measured on
-// the skirt split 1-to-4: edges shrank from 1.1 to 0.01, strain 171 %). The squared strain is
-// unchanged by such a collapse, grows without bound as a pattern edge shrinks alone, and is the
-// quantity the limit is put on.
+// The pair: term e is w_e (|v_i - v_j| - |u_i - u_j|)^2 + mu w_e (|u_i - u_j| - l_e)^2, with
+// l_e the input pattern length and w_e = 1 / l_e^2 (so the first part is about the squared
+// strain), state = [V row by row, U row by row].
+// First part: with r = a - b (a, b the 3D and 2D lengths) the gradient of r is
+// g = [n3, -n3, -n2, n2] on (v_i, v_j, u_i, u_j) and the Hessian of r^2 is
+// 2 g g^T + 2 r (Hess a - Hess b), where Hess a = (I - n3 n3^T) / a and Hess b = (I - n2 n2^T) / b
+// are PSD; keeping only the part whose sign makes it PSD (r Hess a when r > 0, -r Hess b when
+// r < 0) gives a PSD edge Hessian; with D fixed it is the projection of EdgeLengthProblem<3>.
+// Second part (the anchor, small mu): the first part alone is minimised by collapsing a region
+// of M and D together (both lengths -> 0); measured on the skirt split 1-to-4, edges shrank
+// from 1.1 to 0.01 with 171 % strain. The anchor makes that cost about mu per edge, while
+// biasing D toward its input lengths by a strain of about mu times D's change. Its Hessian is
+// projected as in EdgeLengthProblem<2>.
 struct PairProblem {
   static constexpr int kTermSize = 10;
   using Local = Eigen::Matrix<double, kTermSize, 1>;
   using LocalHessian = Eigen::Matrix<double, kTermSize, kTermSize>;
 
   const MatrixX2i& edges;
+  const Eigen::VectorXd& rest;  // l_e: input pattern lengths
+  double anchor;                // mu
   int numVertices;
   FlipGuard guard;
 
   int numTerms() const { return static_cast<int>(edges.rows()); }
+  // Levenberg-Marquardt damping applies to M's coordinates only: D is free to follow M, M stays
+  // near its fitted shape unless the strain limit needs it to move.
+  bool damped(int stateIndex) const { return stateIndex < 3 * numVertices; }
   void termState(int e, int* idx) const {
     const int i = edges(e, 0), j = edges(e, 1), u = 3 * numVertices;
     for (int c = 0; c < 3; ++c) {
@@ -174,45 +236,47 @@ struct PairProblem {
       idx[8 + c] = u + 2 * j + c;
     }
   }
-  double term(int, const Local& x, Local* g, LocalHessian* h) const {
+  double term(int e, const Local& x, Local* g, LocalHessian* h) const {
     const Eigen::Vector3d d3 = x.segment<3>(0) - x.segment<3>(3);
     const Eigen::Vector2d d2 = x.segment<2>(6) - x.segment<2>(8);
-    const double a = d3.norm(), b = d2.norm();
-    if (!(b > 0)) return kInf;
-    const double r = a / b - 1;
-    if (!g && !h) return r * r;
-    if (!(a > 0)) {  // collapsed 3D edge: no derivative (regulariser only)
+    const double a = d3.norm(), b = d2.norm(), r = a - b, l = rest(e), w = 1 / (l * l);
+    const double q = b - l;
+    const double energy = w * (r * r + anchor * q * q);
+    if (!g && !h) return energy;
+    if (!(a > 0) || !(b > 0)) {  // degenerate edge: no derivative (regulariser only)
       if (g) g->setZero();
       if (h) h->setZero();
-      return r * r;
+      return energy;
     }
     const Eigen::Vector3d n3 = d3 / a;
     const Eigen::Vector2d n2 = d2 / b;
-    Eigen::Matrix<double, 5, 1> dr;
-    dr << n3 / b, -(a / (b * b)) * n2;
-    if (g) *g << 2 * r * dr.head<3>(), -2 * r * dr.head<3>(), 2 * r * dr.tail<2>(), -2 * r * dr.tail<2>();
-    if (h) {
-      Eigen::Matrix<double, 5, 5> hr;
-      hr.topLeftCorner<3, 3>() = (Eigen::Matrix3d::Identity() - n3 * n3.transpose()) / (a * b);
-      hr.topRightCorner<3, 2>() = -n3 * n2.transpose() / (b * b);
-      hr.bottomLeftCorner<2, 3>() = hr.topRightCorner<3, 2>().transpose();
-      hr.bottomRightCorner<2, 2>() =
-          (a / (b * b * b)) * (3 * n2 * n2.transpose() - Eigen::Matrix2d::Identity());
-      Eigen::Matrix<double, 5, 5> h5 = 2 * dr * dr.transpose() + 2 * r * hr;
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 5, 5>> eig(h5);
-      const Eigen::Matrix<double, 5, 1> lambda = eig.eigenvalues().cwiseMax(0.0);
-      h5 = eig.eigenvectors() * lambda.asDiagonal() * eig.eigenvectors().transpose();
-      // Local order (v_i, v_j, u_i, u_j); d3 = v_i - v_j, d2 = u_i - u_j.
-      const int start[2][2] = {{0, 3}, {6, 8}};  // [space][end]
-      const int size[2] = {3, 2}, off[2] = {0, 3};
-      for (int sp = 0; sp < 2; ++sp)
-        for (int sq = 0; sq < 2; ++sq)
-          for (int ep = 0; ep < 2; ++ep)
-            for (int eq = 0; eq < 2; ++eq)
-              h->block(start[sp][ep], start[sq][eq], size[sp], size[sq]) =
-                  (ep == eq ? 1.0 : -1.0) * h5.block(off[sp], off[sq], size[sp], size[sq]);
+    Local dr;
+    dr << n3, -n3, -n2, n2;
+    if (g) {
+      *g = (2 * w * r) * dr;
+      g->segment<2>(6) += (2 * w * anchor * q) * n2;
+      g->segment<2>(8) -= (2 * w * anchor * q) * n2;
     }
-    return r * r;
+    if (h) {
+      *h = (2 * w) * dr * dr.transpose();
+      const Eigen::Matrix3d p3 = Eigen::Matrix3d::Identity() - n3 * n3.transpose();
+      const Eigen::Matrix2d p2 = Eigen::Matrix2d::Identity() - n2 * n2.transpose();
+      Eigen::Matrix2d c2 = (2 * w * anchor) * (n2 * n2.transpose() + std::max(0.0, q / b) * p2);
+      if (r > 0) {
+        const Eigen::Matrix3d c = (2 * w * r / a) * p3;
+        h->block<3, 3>(0, 0) += c;
+        h->block<3, 3>(3, 3) += c;
+        h->block<3, 3>(0, 3) -= c;
+        h->block<3, 3>(3, 0) -= c;
+      } else if (r < 0) {
+        c2 += (-2 * w * r / b) * p2;
+      }
+      h->block<2, 2>(6, 6) += c2;
+      h->block<2, 2>(8, 8) += c2;
+      h->block<2, 2>(6, 8) -= c2;
+      h->block<2, 2>(8, 6) -= c2;
+    }
+    return energy;
   }
   double maxStrain(const Eigen::VectorXd& s) const {
     double worst = 0;
@@ -241,6 +305,9 @@ class NewtonSolver {
                const RelaxOptions& options)
       : p_(problem), state_(std::move(state)), unknown_(std::move(unknown)), options_(options) {
     for (int k : unknown_) numUnknowns_ = std::max(numUnknowns_, k + 1);
+    damped_.assign(numUnknowns_, 0);
+    for (int s = 0; s < static_cast<int>(unknown_.size()); ++s)
+      if (unknown_[s] >= 0) damped_[unknown_[s]] = p_.damped(s);
     if (numUnknowns_ > 0) buildPattern();
   }
 
@@ -396,10 +463,14 @@ class NewtonSolver {
     for (int s : diagSlots_) meanDiag += values[s];
     meanDiag /= std::max<size_t>(1, diagSlots_.size());
     if (!(meanDiag > 0)) meanDiag = 1;
-    double lambda = options_.regularization * meanDiag, added = 0;
-    for (int attempt = 0; attempt < 7; ++attempt, lambda *= 100) {
-      for (int s : diagSlots_) values[s] += lambda - added;
-      added = lambda;
+    // Damped unknowns get `regularization`, the others only the floor that fixes rigid motions.
+    const double floor = std::min(options_.regularization, kRegularizationFloor);
+    double scale = meanDiag, added = 0;
+    for (int attempt = 0; attempt < 7; ++attempt, scale *= 100) {
+      for (int i = 0; i < numUnknowns_; ++i)
+        values[diagSlots_[i]] += scale * (damped_[i] ? options_.regularization : floor) -
+                                 (attempt ? added * (damped_[i] ? options_.regularization : floor) : 0);
+      added = scale;
       solver_.factorize(H_);
       if (solver_.info() == Eigen::Success) return true;
     }
@@ -413,6 +484,8 @@ class NewtonSolver {
   int numUnknowns_ = 0;
   Eigen::SparseMatrix<double> H_;
   std::vector<int> diagSlots_, slots_;
+  std::vector<char> damped_;  // per unknown: gets the full regularization
+  static constexpr double kRegularizationFloor = 1e-9;
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> solver_;
 };
 
@@ -512,8 +585,7 @@ Eigen::MatrixXd edgeLengthGradient(const Eigen::MatrixXd& X, const MatrixX2i& ed
 }
 
 Eigen::SparseMatrix<double> edgeLengthHessian(const Eigen::MatrixXd& X, const MatrixX2i& edges,
-                                              const Eigen::VectorXd& restLengths,
-                                              bool projected) {
+                                              const Eigen::VectorXd& restLengths, bool projected) {
   const int d = static_cast<int>(X.cols());
   std::vector<Eigen::Triplet<double>> trips;
   for (int e = 0; e < edges.rows(); ++e) {
@@ -575,22 +647,52 @@ PairRelaxResult relaxPair(const MatrixX3d& V, const MatrixX2d& U, const MatrixX3
     if (!isBoundary[v])
       for (int c = 0; c < 3; ++c) unknown[3 * v + c] = n++;
   for (Eigen::Index k = 3 * nv; k < state.size(); ++k) unknown[k] = n++;
-  PairProblem problem{E, static_cast<int>(nv),
-                      FlipGuard(F, state, static_cast<int>(3 * nv))};
-
+  const double initialMaxStrain = edgeStrains(res.V, U, E).maxCoeff();
+  Eigen::VectorXd rest(E.rows());
+  for (int e = 0; e < E.rows(); ++e) rest(e) = (U.row(E(e, 0)) - U.row(E(e, 1))).norm();
   RelaxOptions o;
   o.maxStrain = options.maxStrain;
   o.margin = options.margin;
-  o.maxIterations = options.maxIterations;
   o.regularization = options.regularization;
-  NewtonSolver<PairProblem> solver(problem, state, std::move(unknown), o);
-  const RelaxResult r = solver.run((1 - options.margin) * options.maxStrain, progress);
+  const FlipGuard guard(F, state, static_cast<int>(3 * nv));
+  // Continuation on the anchor and on the damping. The anchor mu matters during the large early
+  // moves (where regions would collapse); the damping lambda (Levenberg-Marquardt) keeps steps
+  // local: the edge-length energy is flat along every isometric deformation of the pair, and an
+  // undamped Newton step wanders along those directions, undoing the fit (t-shirt front at 5 %:
+  // E/diagonal 0.0056 undamped, 0.00047 with lambda = 0.1). Each stage starts from the last
+  // one's state; when a stage stalls above the target or uses up its iterationsPerStage, mu and
+  // lambda drop tenfold (mu to 0 after
+  // three stages, lambda down to options.minRegularization), so the limit is still reached when
+  // it needs large moves.
+  RelaxResult r;
+  r.initialEnergy = -1;
+  double mu = options.patternAnchor;
+  double lambda = options.regularization;
+  for (int stage = 0;; ++stage) {
+    o.regularization = lambda;
+    const bool last = mu == 0 && lambda <= options.minRegularization;
+    const int remaining = options.maxIterations - r.iterations;
+    o.maxIterations = last ? remaining : std::min(remaining, options.iterationsPerStage);
+    o.relativeTolerance = last ? 1e-13 : 1e-3;  // earlier stages: move on once progress slows
+    PairProblem problem{E, rest, mu, static_cast<int>(nv), guard};
+    NewtonSolver<PairProblem> solver(problem, state, unknown, o);
+    RelaxResult stageResult = solver.run((1 - options.margin) * options.maxStrain, progress);
+    state = solver.state();
+    stageResult.iterations += r.iterations;
+    stageResult.flipRejections += r.flipRejections;
+    if (r.initialEnergy >= 0) stageResult.initialEnergy = r.initialEnergy;
+    r = std::move(stageResult);
+    const bool slow = r.stopReason == "stalled" || r.stopReason == "max_iterations";
+    if (!slow || last || r.iterations >= options.maxIterations) break;
+    mu = stage >= 2 ? 0.0 : mu * 0.1;
+    lambda = std::max(options.minRegularization, lambda * 0.1);
+  }
 
   res.U = U;
   for (Eigen::Index v = 0; v < nv; ++v) {
     if (!isBoundary[v])
-      for (int c = 0; c < 3; ++c) res.V(v, c) = solver.state()(3 * v + c);
-    for (int c = 0; c < 2; ++c) res.U(v, c) = solver.state()(3 * nv + 2 * v + c);
+      for (int c = 0; c < 3; ++c) res.V(v, c) = state(3 * v + c);
+    for (int c = 0; c < 2; ++c) res.U(v, c) = state(3 * nv + 2 * v + c);
   }
   res.iterations = r.iterations;
   res.iterations3d = r.iterations;
@@ -599,7 +701,7 @@ PairRelaxResult relaxPair(const MatrixX3d& V, const MatrixX2d& U, const MatrixX3
   res.flipRejections = r.flipRejections;
   res.stopReason = r.stopReason;
   const Eigen::VectorXd strains = edgeStrains(res.V, res.U, E);  // the project's definition
-  res.initialMaxStrain = problem.maxStrain(state);
+  res.initialMaxStrain = initialMaxStrain;
   res.maxStrain = strains.size() ? strains.maxCoeff() : 0;
   res.meanStrain = strains.size() ? strains.mean() : 0;
   res.converged = res.maxStrain <= options.maxStrain;

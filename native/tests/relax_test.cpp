@@ -241,7 +241,8 @@ TEST(RelaxEdgeLengths, EnergyNeverIncreasesAndFixedVerticesStay) {
   o.maxStrain = 0.001;  // tight so that it takes several steps
   o.maxIterations = 30;
   const Eigen::MatrixXd X0 = s.V;
-  const RelaxResult r = relaxEdgeLengths(X0, s.topo.edges, rest, s.topo.isBoundaryVertex, nullptr, o);
+  const RelaxResult r =
+      relaxEdgeLengths(X0, s.topo.edges, rest, s.topo.isBoundaryVertex, nullptr, o);
   ASSERT_GE(r.iterations, 2);
   ASSERT_EQ(static_cast<int>(r.energyHistory.size()), r.iterations + 1);
   for (size_t k = 1; k < r.energyHistory.size(); ++k)
@@ -263,15 +264,16 @@ TEST(RelaxEdgeLengths, CompressedEdgesConverge3d) {
   std::uniform_real_distribution<double> unit(-1, 1);
   const double h = rest.mean();
   for (int v : s.topo.interiorVertices)
-    X0.row(v) = c + 0.97 * (s.V.row(v) - c) +
-                0.1 * h * Eigen::RowVector3d(unit(rng), unit(rng), unit(rng));
+    X0.row(v) =
+        c + 0.97 * (s.V.row(v) - c) + 0.1 * h * Eigen::RowVector3d(unit(rng), unit(rng), unit(rng));
   int compressed = 0;
   const Eigen::VectorXd l0 = lengths(X0, s.topo.edges);
   for (int e = 0; e < rest.size(); ++e) compressed += l0(e) < rest(e);
   ASSERT_GT(compressed, rest.size() / 3);
   RelaxOptions o;
   o.maxStrain = 0.01;
-  const RelaxResult r = relaxEdgeLengths(X0, s.topo.edges, rest, s.topo.isBoundaryVertex, nullptr, o);
+  const RelaxResult r =
+      relaxEdgeLengths(X0, s.topo.edges, rest, s.topo.isBoundaryVertex, nullptr, o);
   EXPECT_TRUE(r.converged) << r.stopReason << " strain " << r.maxStrain;
   EXPECT_EQ(r.stopReason, "target");
   for (size_t k = 1; k < r.energyHistory.size(); ++k)
@@ -310,8 +312,8 @@ TEST(RelaxEdgeLengths, RejectsBadInput) {
 }
 
 void expectValidPair(const PairRelaxResult& r, const MatrixX3d& boundaryTarget,
-                     const std::vector<char>& isBoundary, const MatrixX2d& U0,
-                     const MatrixX3i& F, const MatrixX2i& E, double s) {
+                     const std::vector<char>& isBoundary, const MatrixX2d& U0, const MatrixX3i& F,
+                     const MatrixX2i& E, double s) {
   const Eigen::VectorXd strains = edgeStrains(r.V, r.U, E);
   EXPECT_LE(strains.maxCoeff(), s + 1e-9)
       << r.stopReason << " after " << r.iterations << " iterations, initial strain "
@@ -365,7 +367,8 @@ TEST(RelaxPair, PerturbedDevelopableCase) {
   std::mt19937 rng(17);
   std::uniform_real_distribution<double> unit(-1, 1);
   MatrixX3d V = wrapped;
-  for (int v : s.topo.interiorVertices) V.row(v) += 0.2 * h(v) * Eigen::RowVector3d(unit(rng), unit(rng), unit(rng));
+  for (int v : s.topo.interiorVertices)
+    V.row(v) += 0.2 * h(v) * Eigen::RowVector3d(unit(rng), unit(rng), unit(rng));
   const MatrixX2d U = perturbPattern(s.U, s.F, s.topo.edges, 0.1, 19);
   ASSERT_EQ(countFlips(s.U, U, s.F), 0);
   for (double limit : {0.01, 0.05}) {

@@ -1,4 +1,5 @@
-// Angle sums of a triangle mesh and their Jacobian: the flattenability measure of FL-mesh processing.
+// Angle sums of a triangle mesh and their Jacobian: the flattenability measure of FL-mesh
+// processing.
 //
 // theta(v) = sum of the corner angles of the faces around v. An interior vertex is flattenable
 // (its one-ring unfolds into the plane without stretching) when theta(v) = 2*pi; the angle defect

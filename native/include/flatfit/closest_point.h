@@ -15,8 +15,11 @@
 // constructor throws std::runtime_error). Any triangle soup is accepted: P need not be a disk,
 // manifold or oriented; zero-area triangles are handled (closest point on their edges).
 // Shapes: V #V by 3, F #F by 3 (0-based rows of V).
-// Cost: build O(F log F) time (Embree, multi-threaded), O(V + F) memory. A query visits
-// O(log F) BVH nodes on typical meshes; queryAll scales with the number of threads.
+// Accuracy: equal to a brute-force loop over all triangles up to double round-off (tested to
+// 1e-9 of the diagonal; the pad is tested by queries 1e-7 of the diagonal off the surface).
+// Cost: build O(F log F) time (Embree, multi-threaded), O(V + F) memory; a query visits
+// O(log F) BVH nodes and ~25 candidate triangles. Measured on the 114k-face shirt (2 shared
+// cores): build ~120 ms, ~2.5 us CPU per query. queryAll scales with the number of threads.
 #pragma once
 
 #include <Eigen/Core>

@@ -39,8 +39,8 @@ struct LayoutResult {
 
 // Throws std::invalid_argument for bad shapes / indices or a zero-area face; Cancelled when
 // progress asks to stop.
-LayoutResult layoutPattern(const MatrixX3d& V, const MatrixX3i& F, const LayoutOptions& options = {},
-                           const Progress& progress = {});
+LayoutResult layoutPattern(const MatrixX3d& V, const MatrixX3i& F,
+                           const LayoutOptions& options = {}, const Progress& progress = {});
 
 // Per-edge strain | |v_i - v_j| / |u_i - u_j| - 1 | and flipped-triangle count of a pattern.
 struct PatternStrain {

@@ -2,9 +2,15 @@
 //
 // method "fl":     FL-mesh processing ([6], Eq. 1) -> M0, global layout -> D0. The baseline:
 //                  fully flattenable (strain ~0) but far from P on curved patches.
-// method "direct": FL mesh and layout as above, then isometric fitting (Sec. 2.1) toward P, then
+// method "direct": for P and each of N* perturbed copies (Sec. 2.2, perturb.h), in parallel:
+//                  FL mesh and layout as above, isometric fitting (Sec. 2.1) toward the ORIGINAL P,
 //                  relaxation (Sec. 2.3) of the pair (M, D) to the strain limit with M's boundary
-//                  vertices on P's. For patches up to a few thousand faces.
+//                  vertices on P's; the candidate with the smallest E(M, P) wins. Candidate 0 is
+//                  the unperturbed P, so perturbation never makes the result worse. For patches up
+//                  to a few thousand faces.
+// Determinism: each candidate is computed on one thread from its own seed, and the winner is
+// the smallest E (ties: lowest index), so the same seed gives bitwise the same result whatever
+// the thread count.
 //
 // Every result is checked before it is returned: the pattern must have no flipped or zero-area
 // triangle and no overlap, and (method "direct") the max strain over all edges must be within
@@ -19,6 +25,7 @@
 #include "flatfit/isometric_fit.h"
 #include "flatfit/layout.h"
 #include "flatfit/mesh.h"
+#include "flatfit/perturb.h"
 #include "flatfit/progress.h"
 #include "flatfit/relax.h"
 
@@ -31,6 +38,9 @@ struct FitOptions {
   LayoutOptions layout;           // planar layout of the FL mesh
   IsometricFitOptions fit;        // isometric fitting (fit.strainTolerance: the 10 % of Sec. 2.1)
   PairRelaxOptions relax;         // relaxation; its maxStrain is set from `maxStrain`
+  int perturbations = 10;         // N*: perturbed copies besides P itself (0 = P only)
+  PerturbOptions perturb;         // anchors, magnitude, seed of the perturbation
+  int threads = 0;                // worker threads over candidates (0 = hardware concurrency)
 };
 
 // What one stage did, measured on its output state (E over P's diagonal, strains against the
@@ -42,13 +52,25 @@ struct StageReport {
   double error = 0;       // E(M, P) / diagonal after the stage
   double maxStrain = 0;   // max edge strain after the stage
   double meanStrain = 0;  // mean edge strain after the stage
+  double boundaryGap = 0;  // max distance of a boundary vertex of M from its place on P / diagonal
+};
+
+// One perturbation candidate of method "direct".
+struct CandidateReport {
+  int index = 0;             // 0 = unperturbed P
+  bool ok = false;           // produced a valid result within the strain limit
+  double error = 0;          // E(M, P) / diagonal of its result (when ok)
+  double maxStrain = 0;      // of its result (when ok)
+  std::string failure;       // why not ok
 };
 
 struct FitResult {
   MatrixX3d V;                      // M, #V by 3 (rows follow P.V)
   MatrixX2d U;                      // D, #V by 2, true scale
   MatrixX3i F;                      // P.F
-  std::vector<StageReport> stages;  // in execution order
+  std::vector<StageReport> stages;  // of the winning candidate, in execution order
+  std::vector<CandidateReport> candidates;  // method "direct": every candidate, by index
+  int bestCandidate = 0;            // index of the winner
   double angleResidual = 0;         // final max |2 pi - theta| of the FL stage (rad)
   bool flConverged = false;         // FL stage met its tolerance
   double seconds = 0;               // total wall time

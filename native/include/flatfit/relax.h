@@ -22,28 +22,38 @@
 //
 // 2. `relaxPair`: the strain-controlled relaxation of the pair (M, D) the pipeline calls.
 //    M's boundary vertices are placed exactly (bitwise) at `boundaryTarget` (P's boundary) and
-//    fixed. Then one Newton solve, same projection / regulariser / line search as above, of the
-//    joint energy
-//        J(M, D) = sum_e (|v_i - v_j| - |u_i - u_j|)^2       over ALL edges,
-//    over M's interior vertices and all of D's vertices at once, with the flip guard on D,
-//    until the strain | |v_i - v_j| / |u_i - u_j| - 1 | over ALL edges (boundary edges
-//    included, ARCHITECTURE.md) is <= (1 - margin) * maxStrain, J stalls, or maxIterations.
-//    With D fixed, J is exactly Eq. 6; D has to move too because an edge between two boundary
-//    vertices has its 3D length fixed by P, so only D can change its strain.
+//    fixed. Then Newton solves (same projection / regulariser / Armijo line search as above) of
+//        J(M, D) = sum_e w_e [ (|v_i - v_j| - |u_i - u_j|)^2 + mu (|u_i - u_j| - l_e)^2 ]
+//    over ALL edges, jointly over M's interior vertices and all of D's vertices, with the flip
+//    guard on D; l_e is the input pattern length and w_e = 1 / l_e^2, so the first part is about
+//    the sum of squared strains. Stops when the strain | |v_i - v_j| / |u_i - u_j| - 1 | over
+//    ALL edges (boundary edges included, ARCHITECTURE.md) is <= (1 - margin) * maxStrain.
+//    Why D moves: an edge between two boundary vertices has its 3D length fixed by P, so only D
+//    can change its strain. With D fixed and mu = 0 the first part is Eq. 6 (edge-weighted).
 //    Why one joint solve and not alternating 3D (Eq. 6, D fixed) and 2D (M fixed) steps: the
 //    alternation is a block-coordinate descent on the same J and zig-zags. Measured on the
 //    skirt pair (817 vertices): alternating 3 + 3 Newton iterations per round needed 15 rounds
 //    for 5 % and did not reach 1 % in 30 rounds (stuck near 3.5 %); the joint solve reaches
-//    1 % in 9 iterations. Each step moves both shapes a little, so M also stays closer to the
-//    fitted surface than with a 3D-only relaxation.
-//    Gauge of D: nothing is pinned. J is invariant under rigid motions of D; the regulariser
-//    makes the system definite and the gradient has no component along translations, so D does
-//    not drift; pinning a vertex and an edge direction would add artificial stiffness there.
+//    1 % in 7 to 40 iterations. Each step moves both shapes, so M also moves less than it
+//    would with a 3D-only relaxation.
+//    Why w_e: unweighted, short edges (small absolute error, large strain) were neglected and
+//    the solve stalled at 17 % strain on the skirt, its line search blocked by near-flips.
+//    Why the anchor mu: without it J is lowered by collapsing a region of M and D together
+//    (both lengths -> 0): on the skirt split 1-to-4, edges shrank from 1.1 to 0.01 and the strain
+//    rose to 171 %. The anchor biases D toward its input lengths, so it is used as a
+//    continuation: mu, mu/10, mu/100, then 0, each stage starting where the last one stalled.
+//    (Minimising the squared strain (|v|/|u| - 1)^2 directly, with an eigenvalue-clamped 5 by 5
+//    edge Hessian, was tried too: it stalls at 10 % on the skirt.)
+//    Gauge of D: nothing is pinned. J's first part is invariant under rigid motions of D; the
+//    regulariser and the anchor keep the system definite and the gradient has no component
+//    along translations, so D does not drift; pinning a vertex and an edge direction would add
+//    artificial stiffness there.
 //    D keeps the orientation of every triangle of the input U (the guard checks each trial).
 //    Deterministic: sequential, fixed orderings, so identical inputs give bitwise-identical
 //    outputs.
-//    Cost per iteration: one numeric sparse LDL^T of size 3 V_int + 2 V (pattern analysed
-//    once), O(E) assembly; memory O(E) (a 10 by 10 slot table per edge, 400 bytes).
+//    Cost per iteration: one numeric sparse LDL^T of size 3 V_int + 2 V (pattern analysed once
+//    per stage), O(E) assembly; memory O(E) (a 10 by 10 slot table per edge, 400 bytes).
+//    Measured (bench/relax_bench): ~20 ms per iteration at 817 vertices, ~0.17 s at 3.1k.
 //
 // Strain measures. The strain of an edge is the project's definition |v|/|u| - 1 (3D over 2D).
 // Relaxing M toward D (rest lengths from D): |x|/l - 1. Relaxing D toward M (rest lengths
@@ -67,26 +77,26 @@ enum class StrainMeasure {
 };
 
 struct RelaxOptions {
-  double maxStrain = 0.05;      // strain limit s (fraction, 0.05 = 5 %), over the given edges
-  double margin = 0.02;         // stop at (1 - margin) * maxStrain, clear of round-off
-  int maxIterations = 100;      // Newton iterations at most
+  double maxStrain = 0.05;  // strain limit s (fraction, 0.05 = 5 %), over the given edges
+  double margin = 0.02;     // stop at (1 - margin) * maxStrain, clear of round-off
+  int maxIterations = 100;  // Newton iterations at most
   StrainMeasure strainMeasure = StrainMeasure::CurrentOverRest;  // how strain is measured
-  double regularization = 1e-9;  // diagonal added to the Hessian, times its mean diagonal
-  double armijo = 1e-4;          // sufficient-decrease constant c of the line search
-  int maxLineSearchSteps = 40;   // step halvings at most before giving up
+  double regularization = 1e-9;      // diagonal added to the Hessian, times its mean diagonal
+  double armijo = 1e-4;              // sufficient-decrease constant c of the line search
+  int maxLineSearchSteps = 40;       // step halvings at most before giving up
   double relativeTolerance = 1e-13;  // stop when an iteration lowers E by less than this * E
-  bool flipGuard = true;         // d = 2 with faces: reject steps that flip a triangle
+  bool flipGuard = true;             // d = 2 with faces: reject steps that flip a triangle
 };
 
 struct RelaxResult {
-  Eigen::MatrixXd X;              // #V by d, relaxed positions (fixed rows bitwise from X0)
-  int iterations = 0;             // accepted Newton steps
-  double initialEnergy = 0;       // E(X0)
-  double energy = 0;              // E(X)
-  double maxStrain = 0;           // max strain over the given edges (options.strainMeasure)
-  bool converged = false;         // maxStrain <= options.maxStrain
-  int flipRejections = 0;         // trial steps shortened because a triangle would flip
-  std::string stopReason;         // "target", "stalled", "max_iterations", "no_free_vertex"
+  Eigen::MatrixXd X;                  // #V by d, relaxed positions (fixed rows bitwise from X0)
+  int iterations = 0;                 // accepted Newton steps
+  double initialEnergy = 0;           // E(X0)
+  double energy = 0;                  // E(X)
+  double maxStrain = 0;               // max strain over the given edges (options.strainMeasure)
+  bool converged = false;             // maxStrain <= options.maxStrain
+  int flipRejections = 0;             // trial steps shortened because a triangle would flip
+  std::string stopReason;             // "target", "stalled", "max_iterations", "no_free_vertex"
   std::vector<double> energyHistory;  // E before the first and after each accepted step
 };
 
@@ -112,8 +122,11 @@ Eigen::SparseMatrix<double> edgeLengthHessian(const Eigen::MatrixXd& X, const Ma
 struct PairRelaxOptions {
   double maxStrain = 0.05;       // strain limit s over ALL edges (fraction, 0.05 = 5 %)
   double margin = 0.02;          // stop at (1 - margin) * maxStrain, clear of round-off
-  int maxIterations = 200;       // joint Newton iterations at most
-  double regularization = 1e-9;  // diagonal added to the Hessian, times its mean diagonal
+  int maxIterations = 300;       // joint Newton iterations at most
+  int iterationsPerStage = 15;   // before the damping continuation moves to the next stage
+  double patternAnchor = 0.01;   // mu: weight pulling D's edges toward their input lengths
+  double regularization = 0.1;  // initial Levenberg-Marquardt damping, times the mean Hessian diagonal
+  double minRegularization = 1e-9;  // damping floor of the continuation
 };
 
 struct PairRelaxResult {

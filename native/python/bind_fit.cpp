@@ -1,0 +1,143 @@
+// Python bindings: the fitting pipeline and the metrics of a result.
+#include <pybind11/eigen.h>
+#include <pybind11/functional.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <set>
+
+#include "flatfit/closest_point.h"
+#include "flatfit/metrics.h"
+#include "flatfit/pipeline.h"
+
+namespace py = pybind11;
+using namespace flatfit;
+
+namespace {
+
+// Reads the options dict; unknown keys are an error so that typos do not pass silently.
+FitOptions fitOptionsFrom(const py::dict& d) {
+  FitOptions o;
+  static const std::set<std::string> known = {"method", "max_strain", "fit_tolerance", "w1", "w2",
+                                              "bending", "fit_max_steps"};
+  for (const auto& kv : d) {
+    const auto key = kv.first.cast<std::string>();
+    if (!known.count(key)) throw py::value_error("unknown fit option '" + key + "'");
+  }
+  if (d.contains("method")) o.method = d["method"].cast<std::string>();
+  if (d.contains("max_strain")) o.maxStrain = d["max_strain"].cast<double>();
+  if (d.contains("fit_tolerance")) o.fit.strainTolerance = d["fit_tolerance"].cast<double>();
+  if (d.contains("w1")) o.fit.fitWeight = d["w1"].cast<double>();
+  if (d.contains("w2")) o.fit.boundaryWeight = d["w2"].cast<double>();
+  if (d.contains("bending")) o.fit.bendingStiffness = d["bending"].cast<double>();
+  if (d.contains("fit_max_steps")) o.fit.maxSteps = d["fit_max_steps"].cast<int>();
+  return o;
+}
+
+py::dict metricsDict(const Metrics& m) {
+  py::dict d;
+  d["max_strain"] = m.maxStrain;
+  d["mean_strain"] = m.meanStrain;
+  d["shape_error"] = m.shape.mean;
+  d["shape_error_over_diagonal"] = m.shape.meanOverDiagonal;
+  d["max_distance_m_to_p"] = m.shape.maxMToP;
+  d["max_distance_p_to_m"] = m.shape.maxPToM;
+  d["boundary_gap"] = m.boundaryGap;
+  d["flipped"] = m.pattern.flipped;
+  d["degenerate"] = m.pattern.degenerate;
+  d["overlaps"] = m.pattern.overlaps;
+  d["vertex_strain"] = vertexMaxStrain(m.edgeStrain, m.edges, m.numVertices);
+  d["vertex_distance"] = m.shape.distances;
+  d["edges"] = m.edges;
+  d["edge_strain"] = m.edgeStrain;
+  return d;
+}
+
+}  // namespace
+
+void bind_fit(py::module_& m) {
+  static py::exception<FitError> fitError(m, "FitError", PyExc_RuntimeError);
+  static py::exception<Cancelled> cancelled(m, "Cancelled", PyExc_RuntimeError);
+  static py::exception<MeshError> meshError(m, "MeshError", PyExc_ValueError);
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const MeshError& e) {
+      // args: (message, problem, vertices, faces)
+      py::tuple args = py::make_tuple(e.what(), problemName(e.check().problem), e.check().vertices,
+                                      e.check().faces);
+      PyErr_SetObject(meshError.ptr(), args.ptr());
+    } catch (const Cancelled& e) {
+      cancelled(e.what());
+    } catch (const FitError& e) {
+      fitError(e.what());
+    }
+  });
+
+  m.def(
+      "fit",
+      [](const MatrixX3d& V, const MatrixX3i& F, const py::dict& options,
+         std::function<bool(const std::string&, double, int, int)> progress) {
+        const FitOptions o = fitOptionsFrom(options);
+        ProgressCallback callback;
+        if (progress)
+          callback = [progress](const ProgressInfo& info) {
+            py::gil_scoped_acquire gil;
+            return progress(info.stage, info.fraction, info.candidate, info.candidates);
+          };
+        Patch P;
+        FitResult r;
+        Metrics metrics;
+        {
+          py::gil_scoped_release release;
+          P = makePatch(V, F);
+          r = fit(P, o, callback);
+          const ClosestPointQuery onP(P.V, P.F);
+          metrics = evaluateResult(P, onP, r.V, r.U, r.F);
+        }
+        py::dict out;
+        out["V"] = r.V;
+        out["U"] = r.U;
+        out["F"] = r.F;
+        out["input_index"] = P.inputIndex;
+        out["angle_residual"] = r.angleResidual;
+        out["seconds"] = r.seconds;
+        py::list stages;
+        for (const auto& s : r.stages) {
+          py::dict st;
+          st["name"] = s.name;
+          st["iterations"] = s.iterations;
+          st["seconds"] = s.seconds;
+          st["shape_error_over_diagonal"] = s.error;
+          st["max_strain"] = s.maxStrain;
+          st["mean_strain"] = s.meanStrain;
+          stages.append(st);
+        }
+        out["stages"] = stages;
+        out["metrics"] = metricsDict(metrics);
+        return out;
+      },
+      py::arg("V"), py::arg("F"), py::arg("options") = py::dict(), py::arg("progress") = nullptr,
+      "Fits a strain-controlled flattenable mesh to the patch (V, F). options: method ('fl' or "
+      "'direct'), max_strain, fit_tolerance, w1, w2, bending, fit_max_steps. progress(stage, "
+      "fraction, candidate, candidates) -> bool, False cancels (raises Cancelled). Returns V, U, F "
+      "(compact: rows follow input_index), stages and metrics recomputed from the result. Raises "
+      "MeshError (message, problem, vertices, faces) for a bad patch, FitError when the result "
+      "cannot meet its promises.");
+
+  m.def(
+      "metrics",
+      [](const MatrixX3d& PV, const MatrixX3i& PF, const MatrixX3d& V, const MatrixX2d& U,
+         const MatrixX3i& F) {
+        Metrics r;
+        {
+          py::gil_scoped_release release;
+          const Patch P = makePatch(PV, PF);
+          const ClosestPointQuery onP(P.V, P.F);
+          r = evaluateResult(P, onP, V, U, F);
+        }
+        return metricsDict(r);
+      },
+      py::arg("P_V"), py::arg("P_F"), py::arg("V"), py::arg("U"), py::arg("F"),
+      "All metrics (ARCHITECTURE.md definitions) of a result (V, U, F) against the patch P.");
+}
