@@ -1,0 +1,102 @@
+#include "flatfit/pipeline.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+
+#include "flatfit/closest_point.h"
+#include "flatfit/metrics.h"
+#include "test_meshes.h"
+
+namespace flatfit {
+namespace {
+
+// The promises of a result, checked from the output alone.
+void expectPromisesKept(const Patch& P, const FitResult& r, double limit) {
+  const ClosestPointQuery onP(P.V, P.F);
+  const Metrics m = evaluateResult(P, onP, r.V, r.U, r.F);
+  EXPECT_LE(m.maxStrain, limit + 1e-6);
+  EXPECT_LE(m.boundaryGapOverDiagonal, 1e-9);
+  for (int b : P.topology.boundaryLoop) EXPECT_EQ(r.V.row(b), P.V.row(b));
+  EXPECT_TRUE(m.pattern.valid()) << m.pattern.flipped << " flipped, overlaps " << m.pattern.overlaps;
+  EXPECT_TRUE(checkPatch(r.V, r.F).ok());
+}
+
+class PipelineLimits : public ::testing::TestWithParam<double> {};
+
+TEST_P(PipelineLimits, DirectFitKeepsItsPromisesAndBeatsTheFlBaseline) {
+  const double limit = GetParam();
+  const Patch P = test::loadSample("garment_tshirt_front_diffavatar.obj");
+  FitOptions o;
+  o.maxStrain = limit;
+  o.perturbations = 0;
+  const FitResult r = fit(P, o);
+  expectPromisesKept(P, r, limit);
+  FitOptions fl;
+  fl.method = "fl";
+  const FitResult base = fit(P, fl);
+  EXPECT_LE(evaluateResult(P, ClosestPointQuery(P.V, P.F), base.V, base.U, base.F).maxStrain, 1e-6);
+  // E after fitting and relaxation vs the FL baseline (measured 3x at 1 %, 15x at 5-10 %).
+  EXPECT_LT(r.stages.back().error, 0.5 * base.stages.back().error);
+}
+
+INSTANTIATE_TEST_SUITE_P(Limits, PipelineLimits, ::testing::Values(0.01, 0.05, 0.10));
+
+TEST(Pipeline, DevelopableInputComesBackUnchanged) {
+  const Patch P = test::loadSample("dev_half_cylinder_cgal.obj");
+  FitOptions o;
+  o.perturbations = 0;
+  const FitResult r = fit(P, o);
+  expectPromisesKept(P, r, o.maxStrain);
+  EXPECT_LT(r.stages.back().error, 1e-6);
+}
+
+TEST(Pipeline, PerturbationNeverLosesAndIsDeterministicAcrossThreadCounts) {
+  const Patch P = test::loadSample("animal_spot_side.obj");
+  FitOptions o;
+  o.perturbations = 3;
+  o.threads = 1;
+  const FitResult one = fit(P, o);
+  o.threads = 2;
+  const FitResult two = fit(P, o);
+  EXPECT_EQ(one.V, two.V);  // bitwise
+  EXPECT_EQ(one.U, two.U);
+  EXPECT_EQ(one.bestCandidate, two.bestCandidate);
+  ASSERT_EQ(one.candidates.size(), 4u);
+  ASSERT_TRUE(one.candidates[0].ok);
+  EXPECT_LE(one.candidates[one.bestCandidate].error, one.candidates[0].error);
+  expectPromisesKept(P, one, o.maxStrain);
+}
+
+TEST(Pipeline, CancelStopsPromptlyAndReturnsNothing) {
+  const Patch P = test::loadSample("garment_tshirt_front_diffavatar.obj");
+  const MatrixX3d before = P.V;
+  FitOptions o;
+  o.perturbations = 4;
+  std::atomic<int> calls{0};
+  std::chrono::steady_clock::time_point cancelledAt;
+  auto progress = [&](const ProgressInfo&) {
+    if (++calls == 20) cancelledAt = std::chrono::steady_clock::now();
+    return calls < 20;
+  };
+  EXPECT_THROW(fit(P, o, progress), Cancelled);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - cancelledAt).count();
+  EXPECT_LT(seconds, 0.5);  // the promise; measured far below
+  EXPECT_EQ(P.V, before);
+}
+
+TEST(Pipeline, RejectsBadOptions) {
+  const auto m = test::grid(3, 3);
+  const Patch P = makePatch(m.V, m.F);
+  FitOptions o;
+  o.method = "magic";
+  EXPECT_THROW(fit(P, o), std::invalid_argument);
+  o.method = "direct";
+  o.maxStrain = 0;
+  EXPECT_THROW(fit(P, o), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace flatfit
