@@ -124,12 +124,14 @@ def _curved_grid(n=6, c=0.15):
 
 def test_fit_options_defaults_and_validation():
     assert core.fit_options() == {"method": "direct", "max_strain": 0.05, "fit_tolerance": 0.10,
-                                  "w1": 0.01, "w2": 1.0, "bending": 0.0}
+                                  "w1": 0.01, "w2": 1.0, "bending": 0.0, "perturbations": 10,
+                                  "seed": 1, "perturb_magnitude": 0.03, "anchors": 0, "threads": 0}
     assert core.fit_options(method="fl", fit_max_steps=50)["fit_max_steps"] == 50
     assert core.fit_options(w1=0, w2=0, bending=0)["w1"] == 0.0
     bad = [dict(method="lscm"), dict(max_strain=0), dict(max_strain=-0.1), dict(max_strain=5.0),
            dict(max_strain=float("nan")), dict(fit_tolerance=0), dict(w1=-1), dict(w2=float("inf")),
-           dict(bending="a"), dict(fit_max_steps=0), dict(fit_max_steps=2.5), dict(fit_max_steps=True)]
+           dict(bending="a"), dict(fit_max_steps=0), dict(fit_max_steps=2.5), dict(fit_max_steps=True),
+           dict(perturbations=-1), dict(seed=1.5), dict(anchors=-2), dict(perturb_magnitude=-0.1)]
     for kwargs in bad:
         with pytest.raises(ValueError):
             core.fit_options(**kwargs)

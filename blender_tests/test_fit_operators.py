@@ -445,7 +445,8 @@ def test_settings_defaults(addon):
     kwargs = op.fit_kwargs(op, s)
     assert kwargs == dict(method="direct", max_strain=pytest.approx(0.05),
                           fit_tolerance=pytest.approx(0.10), w1=pytest.approx(0.01),
-                          w2=pytest.approx(1.0), bending=0.0)
+                          w2=pytest.approx(1.0), bending=0.0, perturbations=10, seed=1,
+                          perturb_magnitude=pytest.approx(0.03), anchors=0)
     fl = bpy.types.MESH_OT_flatfit_fl_mesh
     assert fl.fit_kwargs(fl, s)["method"] == "fl"
     for cls in (bpy.types.MESH_OT_flatfit_fit, bpy.types.MESH_OT_flatfit_fl_mesh):
@@ -476,7 +477,8 @@ def test_panels_draw_buttons_results_and_advanced(addon):
     panel = FakePanel()
     adv.draw(panel, bpy.context)
     props = [args[1] for name, args, _ in panel.log if name == "prop"]
-    assert props == ["fit_tolerance", "w1", "w2", "bending"]
+    assert props == ["fit_tolerance", "w1", "w2", "bending", "perturbations", "seed",
+                     "perturb_magnitude", "anchors"]
 
 
 # --- the interactive path, driven by hand (headless Blender has no event loop) ----------------

@@ -222,7 +222,8 @@ def _positive(name: str, value, allow_zero: bool = False) -> float:
 
 def fit_options(method: str = "direct", max_strain: float = 0.05, fit_tolerance: float = 0.10,
                 w1: float = 0.01, w2: float = 1.0, bending: float = 0.0,
-                fit_max_steps: int | None = None) -> dict:
+                fit_max_steps: int | None = None, perturbations: int = 10, seed: int = 1,
+                perturb_magnitude: float = 0.03, anchors: int = 0, threads: int = 0) -> dict:
     """The native options dict, validated (ValueError with the allowed range). Strains are
     fractions (0.05 = 5 %)."""
     if method not in FIT_METHODS:
@@ -238,10 +239,19 @@ def fit_options(method: str = "direct", max_strain: float = 0.05, fit_tolerance:
     if options["max_strain"] >= 1.0:
         raise ValueError(f"max_strain is a fraction (0.05 = 5 %) below 1, got {max_strain!r}")
     if fit_max_steps is not None:
-        if isinstance(fit_max_steps, bool) or int(fit_max_steps) != fit_max_steps or fit_max_steps < 1:
-            raise ValueError(f"fit_max_steps must be a positive integer, got {fit_max_steps!r}")
-        options["fit_max_steps"] = int(fit_max_steps)
+        options["fit_max_steps"] = _whole("fit_max_steps", fit_max_steps, minimum=1)
+    options["perturbations"] = _whole("perturbations", perturbations, minimum=0)
+    options["seed"] = _whole("seed", seed, minimum=0)
+    options["perturb_magnitude"] = _positive("perturb_magnitude", perturb_magnitude, allow_zero=True)
+    options["anchors"] = _whole("anchors", anchors, minimum=0)
+    options["threads"] = _whole("threads", threads, minimum=0)
     return options
+
+
+def _whole(name: str, value, minimum: int) -> int:
+    if isinstance(value, bool) or int(value) != value or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
 
 
 def _native_fit(V, F, options, progress):
@@ -249,10 +259,11 @@ def _native_fit(V, F, options, progress):
     return native().fit(V, F, options, progress)
 
 
-def fit_patch(V, F, method: str = "direct", max_strain: float = 0.05, fit_tolerance: float = 0.10,
-              w1: float = 0.01, w2: float = 1.0, bending: float = 0.0,
-              fit_max_steps: int | None = None, progress=None) -> FitResult:
+def fit_patch(V, F, progress=None, **options) -> FitResult:
     """Fits a strain-limited flattenable mesh and its pattern to the patch (V, F).
+
+    `options` are those of fit_options (method, max_strain, fit_tolerance, w1, w2, bending,
+    fit_max_steps, perturbations, seed, perturb_magnitude, anchors, threads).
 
     progress(stage: str, fraction: float, candidate: int, candidates: int) -> bool is called
     from the worker (with the GIL held); returning False cancels. It may run in a background
@@ -263,7 +274,7 @@ def fit_patch(V, F, method: str = "direct", max_strain: float = 0.05, fit_tolera
     raised by `progress` cancels the fit and is re-raised unchanged."""
     V = as_vertices(V)
     F = as_faces(F)
-    options = fit_options(method, max_strain, fit_tolerance, w1, w2, bending, fit_max_steps)
+    options = fit_options(**options)
     if progress is not None and not callable(progress):
         raise ValueError("progress must be callable(stage, fraction, candidate, candidates)")
     nat = native()

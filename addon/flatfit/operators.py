@@ -184,7 +184,10 @@ class FitOperatorBase:
     def fit_kwargs(self, settings) -> dict:
         return dict(method=self.method, max_strain=core.strain_fraction(settings.max_strain),
                     fit_tolerance=core.strain_fraction(settings.fit_tolerance),
-                    w1=settings.w1, w2=settings.w2, bending=settings.bending)
+                    w1=settings.w1, w2=settings.w2, bending=settings.bending,
+                    perturbations=settings.perturbations, seed=settings.seed,
+                    perturb_magnitude=core.strain_fraction(settings.perturb_magnitude),
+                    anchors=settings.anchors)
 
     def prepare(self, context):
         """A FitJob for the active object, or None after reporting why not. Changes nothing."""
@@ -370,7 +373,7 @@ class MESH_OT_flatfit_fl_mesh(FitOperatorBase, bpy.types.Operator):
     Fit Flattenable, but departs further from the input shape"""
 
     bl_idname = "mesh.flatfit_fl_mesh"
-    bl_label = "Make Flattenable"
+    bl_label = "Make Flattenable (FL mesh)"
     bl_options = {'REGISTER', 'UNDO'}
     method = "fl"
 

@@ -113,7 +113,8 @@ class VIEW3D_PT_flatfit_advanced(FlatfitPanelMixin, bpy.types.Panel):
         layout.use_property_split = True
         layout.use_property_decorate = False
         settings = context.scene.flatfit
-        for name in ("fit_tolerance", "w1", "w2", "bending"):
+        for name in ("fit_tolerance", "w1", "w2", "bending", "perturbations", "seed",
+                     "perturb_magnitude", "anchors"):
             layout.prop(settings, name)
 
 

@@ -102,6 +102,22 @@ class FLATFIT_PG_settings(bpy.types.PropertyGroup):
         name="Bending",
         description="Smoothing force on interior vertices during the fitting (0 = off)",
         default=0.0, min=0.0, max=10.0, soft_max=1.0, precision=3, step=1)
+    perturbations: IntProperty(
+        name="Perturbations",
+        description=("N*: perturbed copies of the patch tried besides the patch itself; the best "
+                     "fit wins (paper Sec. 2.2). More: better fit, longer run"),
+        default=10, min=0, max=200, soft_max=50)
+    seed: IntProperty(
+        name="Seed", description="Random seed of the perturbation (same seed, same result)",
+        default=1, min=0)
+    perturb_magnitude: FloatProperty(
+        name="Perturbation",
+        description="Largest displacement of a perturbation anchor, in % of the bounding-box diagonal",
+        subtype='PERCENTAGE', default=3.0, min=0.0, max=20.0, precision=1, step=10)
+    anchors: IntProperty(
+        name="Anchors",
+        description="Perturbation anchors by farthest-point sampling (0 = about sqrt of the vertex count)",
+        default=0, min=0, max=10000, soft_max=200)
     last_fit: PointerProperty(
         type=FLATFIT_PG_fit_result, name="Last Fit",
         description="Figures of the last successful fit (read only: written by the operators)")

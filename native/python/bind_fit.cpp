@@ -19,7 +19,8 @@ namespace {
 FitOptions fitOptionsFrom(const py::dict& d) {
   FitOptions o;
   static const std::set<std::string> known = {"method", "max_strain", "fit_tolerance", "w1", "w2",
-                                              "bending", "fit_max_steps"};
+                                              "bending", "fit_max_steps", "perturbations", "seed",
+                                              "perturb_magnitude", "anchors", "threads"};
   for (const auto& kv : d) {
     const auto key = kv.first.cast<std::string>();
     if (!known.count(key)) throw py::value_error("unknown fit option '" + key + "'");
@@ -31,6 +32,11 @@ FitOptions fitOptionsFrom(const py::dict& d) {
   if (d.contains("w2")) o.fit.boundaryWeight = d["w2"].cast<double>();
   if (d.contains("bending")) o.fit.bendingStiffness = d["bending"].cast<double>();
   if (d.contains("fit_max_steps")) o.fit.maxSteps = d["fit_max_steps"].cast<int>();
+  if (d.contains("perturbations")) o.perturbations = d["perturbations"].cast<int>();
+  if (d.contains("seed")) o.perturb.seed = d["seed"].cast<std::uint64_t>();
+  if (d.contains("perturb_magnitude")) o.perturb.magnitude = d["perturb_magnitude"].cast<double>();
+  if (d.contains("anchors")) o.perturb.anchors = d["anchors"].cast<int>();
+  if (d.contains("threads")) o.threads = d["threads"].cast<int>();
   return o;
 }
 
@@ -119,7 +125,8 @@ void bind_fit(py::module_& m) {
       },
       py::arg("V"), py::arg("F"), py::arg("options") = py::dict(), py::arg("progress") = nullptr,
       "Fits a strain-controlled flattenable mesh to the patch (V, F). options: method ('fl' or "
-      "'direct'), max_strain, fit_tolerance, w1, w2, bending, fit_max_steps. progress(stage, "
+      "'direct'), max_strain, fit_tolerance, w1, w2, bending, fit_max_steps, perturbations, seed, "
+      "perturb_magnitude, anchors, threads. progress(stage, "
       "fraction, candidate, candidates) -> bool, False cancels (raises Cancelled). Returns V, U, F "
       "(compact: rows follow input_index), stages and metrics recomputed from the result. Raises "
       "MeshError (message, problem, vertices, faces) for a bad patch, FitError when the result "

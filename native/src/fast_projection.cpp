@@ -44,12 +44,18 @@ struct FastProjection::Impl {
   int numVertices;
   MatrixX2i edges;
   Eigen::VectorXd rest;
+  Eigen::VectorXd inverseMass;  // per coordinate (3 #V)
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
   bool analysed = false;
 };
 
-FastProjection::FastProjection(int numVertices, MatrixX2i edges, Eigen::VectorXd restLengths)
+FastProjection::FastProjection(int numVertices, MatrixX2i edges, Eigen::VectorXd restLengths,
+                               Eigen::VectorXd inverseMass)
     : impl_(std::make_unique<Impl>()) {
+  if (inverseMass.size() == 0) inverseMass = Eigen::VectorXd::Ones(numVertices);
+  if (inverseMass.size() != numVertices || !(inverseMass.minCoeff() > 0))
+    throw std::invalid_argument("fast projection: one positive inverse mass per vertex is needed");
+  impl_->inverseMass = inverseMass.replicate(1, 3).transpose().reshaped();
   if (restLengths.size() != edges.rows())
     throw std::invalid_argument("fast projection: one rest length per edge is needed");
   if (restLengths.size() > 0 && !(restLengths.minCoeff() > 0))
@@ -75,7 +81,8 @@ FastProjection::Outcome FastProjection::project(MatrixX3d& X, double tolerance, 
       target[e] = std::clamp(len, d.rest[e] * (1 - inner), d.rest[e] * (1 + inner));
     }
     const Eigen::SparseMatrix<double> G = edgeLengthConstraintJacobian(X, d.edges, target);
-    const Eigen::SparseMatrix<double> A = G * G.transpose();
+    const Eigen::SparseMatrix<double> GW = G * d.inverseMass.asDiagonal();
+    const Eigen::SparseMatrix<double> A = GW * G.transpose();
     if (!d.analysed) {
       d.solver.analyzePattern(A);
       d.analysed = true;
@@ -84,7 +91,7 @@ FastProjection::Outcome FastProjection::project(MatrixX3d& X, double tolerance, 
     if (d.solver.info() != Eigen::Success)
       throw std::runtime_error("fast projection: the constraint system is singular (degenerate mesh)");
     const Eigen::VectorXd C = edgeLengthConstraints(X, d.edges, target);
-    const Eigen::VectorXd dx = G.transpose() * d.solver.solve(C);
+    const Eigen::VectorXd dx = GW.transpose() * d.solver.solve(C);
     // The full step zeroes the linearised constraints; far from the constraint manifold it can
     // overshoot, so halve it until the constraint residual decreases (at most a few times).
     const double before = C.squaredNorm();

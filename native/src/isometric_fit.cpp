@@ -35,7 +35,11 @@ IsometricFitResult fitIsometric(const Patch& P, const ClosestPointQuery& onP, co
   const MatrixX2i& edges = topo.edges;
   Eigen::VectorXd rest(edges.rows());
   for (int e = 0; e < edges.rows(); ++e) rest[e] = (U.row(edges(e, 0)) - U.row(edges(e, 1))).norm();
-  FastProjection projection(nv, edges, rest);
+  // Boundary vertices are heavy in the projection, so it keeps them near P's boundary where the
+  // boundary force puts them (still finite: Remark 1, pinning them would be singular).
+  Eigen::VectorXd inverseMass = Eigen::VectorXd::Ones(nv);
+  for (int b : topo.boundaryLoop) inverseMass[b] = opt.boundaryInverseMass;
+  FastProjection projection(nv, edges, rest, inverseMass);
 
   const double diag = P.diagonal();
   const double h = opt.timeStep;

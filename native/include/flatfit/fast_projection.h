@@ -4,8 +4,8 @@
 // Constraint per edge e = (i, j) with rest length l_e (taken from the pattern D):
 //     C_e(x) = |x_i - x_j|^2 / l_e - l_e = 0.
 // One projection iteration solves  (G M^-1 G^T) dl = C(x)  and moves  x -= M^-1 G^T dl,  with
-// G = dC/dx (#E by 3#V) and unit masses M = I: the smallest (mass-weighted) step that zeroes the
-// linearised constraints. Iterations repeat until every edge strain | |x_i - x_j| / l_e - 1 | is
+// G = dC/dx (#E by 3#V) and the diagonal mass matrix M: the smallest (mass-weighted) step that
+// zeroes the linearised constraints. Iterations repeat until every edge strain | |x_i - x_j| / l_e - 1 | is
 // below the tolerance.
 // The paper releases the constraints to a strain band ("slightly released ... to mimic slightly
 // extensible materials", Sec. 2.1.1), so an edge is only projected when it leaves the band: each
@@ -42,7 +42,10 @@ double maxEdgeStrain(const MatrixX3d& X, const MatrixX2i& edges, const Eigen::Ve
 class FastProjection {
  public:
   // `edges` and `restLengths` (#E, all > 0) stay fixed for the lifetime of the object.
-  FastProjection(int numVertices, MatrixX2i edges, Eigen::VectorXd restLengths);
+  // `inverseMass` (#V, > 0; empty = all 1) is M^-1: a heavy vertex (small inverse mass) is
+  // moved less by the projection.
+  FastProjection(int numVertices, MatrixX2i edges, Eigen::VectorXd restLengths,
+                 Eigen::VectorXd inverseMass = {});
   ~FastProjection();
   FastProjection(const FastProjection&) = delete;
   FastProjection& operator=(const FastProjection&) = delete;
