@@ -1,6 +1,6 @@
 // FL-mesh processing and planar layout timings on sample patches.
 //
-//   fl_mesh_bench                 # the default set (~1k, ~10k, ~50k faces)
+//   fl_mesh_bench                 # the default set (2k..9k faces; body_face_bff only by name)
 //   fl_mesh_bench all             # every disk sample in the samples folder
 //   fl_mesh_bench NAME.obj ...    # chosen samples (file names in the samples folder, or paths)
 //
@@ -73,8 +73,9 @@ int main(int argc, char** argv) {
     for (int i = 1; i < argc; ++i)
       paths.push_back(std::filesystem::exists(argv[i]) ? argv[i] : dir + "/" + argv[i]);
   } else {
-    for (const char* n : {"garment_tshirt_front_diffavatar.obj", "cap_kitten_head_back.obj",
-                          "garment_dress_front_diffavatar.obj", "body_face_bff.obj"})
+    for (const char* n : {"garment_tshirt_front_diffavatar.obj", "cap_paraboloid_cgal.obj",
+                          "shoe_boot_toecap_bootie.obj", "body_back_garmentcode.obj",
+                          "cap_kitten_head_back.obj"})
       paths.push_back(dir + "/" + n);
   }
   for (const std::string& p : paths) run(p);

@@ -35,21 +35,27 @@ MatrixX3d faceCross(const MatrixX3d& X, const MatrixX3i& F) {
   return C;
 }
 
-// A trial step is refused when a face turns by more than 90 degrees or loses 95 % of its area.
-bool facesStayValid(const MatrixX3d& before, const MatrixX3d& after) {
-  for (int f = 0; f < before.rows(); ++f) {
-    const double dot = before.row(f).dot(after.row(f));
-    if (!(dot > 0) || after.row(f).squaredNorm() < 0.0025 * before.row(f).squaredNorm())
+// A face is valid against a reference when it has turned by less than 90 degrees and kept more
+// than 5 % of its area.
+bool faceValid(const MatrixX3d& reference, const MatrixX3d& C, int f) {
+  return reference.row(f).dot(C.row(f)) > 0 &&
+         C.row(f).squaredNorm() >= 0.0025 * reference.row(f).squaredNorm();
+}
+
+// A trial step is refused when a face turns by more than 90 degrees or loses 95 % of its area
+// in the step, or when a face that is still valid against P (normal and area) stops being so.
+bool facesStayValid(const MatrixX3d& CP, const MatrixX3d& before, const MatrixX3d& after) {
+  for (int f = 0; f < before.rows(); ++f)
+    if (!faceValid(before, after, f) || (!faceValid(CP, after, f) && faceValid(CP, before, f)))
       return false;
-  }
   return true;
 }
 
 // The step metric on one coordinate of the interior displacement d (#interior square):
 //   |d|_H^2 = sum_v w_pos |d_v|^2 / h_v^2 + w_fair sum_edges |d_i - d_j|^2 / l_ij^2,
 // h_v the mean edge length at v and l_ij the edge lengths of P (d = 0 at the boundary).
-SpMat stepMetric(const Patch& P, const std::vector<int>& columnOf, int ni, double wPos,
-                 double wFair) {
+SpMat stepMetric(const Patch& P, const MatrixX3d& X, const std::vector<int>& columnOf, int ni,
+                 double wPos, double wFair) {
   const Topology& t = P.topology;
   Triplets trip;
   for (int v = 0; v < P.numVertices(); ++v) {
@@ -63,7 +69,18 @@ SpMat stepMetric(const Patch& P, const std::vector<int>& columnOf, int ni, doubl
   }
   for (int e = 0; e < t.numEdges(); ++e) {
     const int a = columnOf[t.edges(e, 0)], b = columnOf[t.edges(e, 1)];
-    const double w = wFair / (P.V.row(t.edges(e, 0)) - P.V.row(t.edges(e, 1))).squaredNorm();
+    const double lp2 = (P.V.row(t.edges(e, 0)) - P.V.row(t.edges(e, 1))).squaredNorm();
+    const double lx2 = (X.row(t.edges(e, 0)) - X.row(t.edges(e, 1))).squaredNorm();
+    double q = std::max(1.0, lp2 / lx2);
+    for (int s = 0; s < 2; ++s) {
+      const int f = t.edgeFaces(e, s);
+      if (f < 0) continue;
+      auto area = [&](const MatrixX3d& Y) {
+        return (Y.row(P.F(f, 1)) - Y.row(P.F(f, 0))).cross(Y.row(P.F(f, 2)) - Y.row(P.F(f, 0))).norm();
+      };
+      q = std::max(q, area(P.V) / area(X));
+    }
+    const double w = wFair / lp2 * q * q;
     if (a >= 0) trip.emplace_back(a, a, w);
     if (b >= 0) trip.emplace_back(b, b, w);
     if (a >= 0 && b >= 0) {
@@ -99,20 +116,10 @@ SpMat shapeMatrix(const Patch& P, const std::vector<int>& columnOf, int ni, doub
   return A;
 }
 
-}  // namespace
-
-FlMeshResult makeFlattenable(const Patch& P, const FlMeshOptions& o, const Progress& progress) {
+// The first solver (kept as the fallback): Levenberg-Marquardt on the least-norm step with a
+// per-vertex step cap, an Armijo line search and the fixed metric of P.
+FlMeshResult legacyLeastNorm(const Patch& P, const FlMeshOptions& o, const Progress& progress) {
   const int nv = P.numVertices();
-  if (nv == 0 || P.F.rows() == 0 || P.topology.numVertices() != nv)
-    throw std::invalid_argument(
-        "makeFlattenable: the patch is empty or its topology does not match its vertices; build "
-        "it with makePatch");
-  if (!P.V.allFinite())
-    throw std::invalid_argument("makeFlattenable: the positions contain NaN or Inf");
-  if (!(o.positionWeight > 0) || !(o.fairnessWeight >= 0))
-    throw std::invalid_argument(
-        "makeFlattenable: positionWeight must be > 0 and fairnessWeight >= 0");
-
   const MatrixX3i& F = P.F;
   const Topology& t = P.topology;
   const std::vector<int>& interior = t.interiorVertices;
@@ -138,7 +145,7 @@ FlMeshResult makeFlattenable(const Patch& P, const FlMeshOptions& o, const Progr
   // gradients preconditioned with (J D^-1 J^T + mu I), D = diag(H), whose pattern is fixed
   // (symbolic factorisation once); since D^-1 >= H^-1 >= D^-1 / (1 + max eig D^-1 (H - D)),
   // a few tens of iterations suffice.
-  const SpMat H1 = stepMetric(P, columnOf, ni, o.stepPositionWeight, o.stepFairnessWeight);
+  const SpMat H1 = stepMetric(P, P.V, columnOf, ni, o.stepPositionWeight, o.stepFairnessWeight);
   Eigen::SimplicialLLT<SpMat> metricSolver;
   if (ni > 0) {
     metricSolver.compute(H1);
@@ -233,7 +240,7 @@ FlMeshResult makeFlattenable(const Patch& P, const FlMeshOptions& o, const Progr
       for (int k = 0; k <= o.lineSearchHalvings && slope > 0; ++k, step *= 0.5) {
         for (int i = 0; i < ni; ++i)
           Y.row(interior[i]) = X.row(interior[i]) + step * dx.segment<3>(3 * i).transpose();
-        if (!facesStayValid(C0, faceCross(Y, F))) continue;
+        if (!facesStayValid(C0, C0, faceCross(Y, F))) continue;
         rY = angleResiduals(Y, F, interior);
         if (rY.squaredNorm() <= f0 - 1e-4 * step * slope) {
           accepted = true;
@@ -268,6 +275,211 @@ FlMeshResult makeFlattenable(const Patch& P, const FlMeshOptions& o, const Progr
   result.maxAngleResidual = maxAbs(r);
   result.maxDisplacement = nv ? (X - P.V).rowwise().norm().maxCoeff() : 0.0;
   result.V = std::move(X);
+  return result;
+}
+
+}  // namespace
+
+FlMeshResult makeFlattenable(const Patch& P, const FlMeshOptions& o, const Progress& progress) {
+  const int nv = P.numVertices();
+  if (nv == 0 || P.F.rows() == 0 || P.topology.numVertices() != nv)
+    throw std::invalid_argument(
+        "makeFlattenable: the patch is empty or its topology does not match its vertices; build "
+        "it with makePatch");
+  if (!P.V.allFinite())
+    throw std::invalid_argument("makeFlattenable: the positions contain NaN or Inf");
+  if (!(o.positionWeight > 0) || !(o.fairnessWeight >= 0))
+    throw std::invalid_argument(
+        "makeFlattenable: positionWeight must be > 0 and fairnessWeight >= 0");
+
+  const MatrixX3i& F = P.F;
+  const Topology& t = P.topology;
+  const std::vector<int>& interior = t.interiorVertices;
+  const int ni = static_cast<int>(interior.size());
+  std::vector<int> columnOf(nv, -1);
+  for (int i = 0; i < ni; ++i) columnOf[interior[i]] = i;
+
+  FlMeshResult result;
+  MatrixX3d X = P.V;
+  Eigen::VectorXd r = angleResiduals(X, F, interior);
+  auto maxAbs = [](const Eigen::VectorXd& v) { return v.size() ? v.cwiseAbs().maxCoeff() : 0.0; };
+
+  // Shape update (b): factorised once.
+  Eigen::SimplicialLLT<SpMat> shapeSolver;
+  if (o.shapeIterations > 0 && ni > 0) {
+    shapeSolver.compute(shapeMatrix(P, columnOf, ni, o.positionWeight, o.fairnessWeight));
+    if (shapeSolver.info() != Eigen::Success)
+      throw std::runtime_error("makeFlattenable: the shape-update matrix is not positive definite");
+  }
+
+  // Step (a): dx = H^-1 J^T lambda with (J H^-1 J^T + mu I) lambda = r, H the step metric (the
+  // same on x, y and z). H is fixed: factorised once. The dual system is solved by conjugate
+  // gradients preconditioned with (J D^-1 J^T + mu I), D = diag(H), whose pattern is fixed
+  // (symbolic factorisation once); since D^-1 >= H^-1 >= D^-1 / (1 + max eig D^-1 (H - D)),
+  // a few tens of iterations suffice.
+  Eigen::SimplicialLLT<SpMat> metricSolver;
+  Eigen::VectorXd dInvSqrt(3 * ni);  // D^-1/2 on the 3*#interior columns
+  bool metricAnalysed = false;
+  auto updateMetric = [&](const MatrixX3d& Xc) {
+    const SpMat H1 = stepMetric(P, Xc, columnOf, ni, o.stepPositionWeight, o.stepFairnessWeight);
+    if (!metricAnalysed) {
+      metricSolver.analyzePattern(H1);
+      metricAnalysed = true;
+    }
+    metricSolver.factorize(H1);
+    if (metricSolver.info() != Eigen::Success)
+      throw std::runtime_error("makeFlattenable: the step metric is not positive definite");
+    for (int i = 0; i < ni; ++i)
+      dInvSqrt.segment<3>(3 * i).setConstant(1.0 / std::sqrt(H1.coeff(i, i)));
+  };
+  // H^-1 applied to a 3*#interior vector (vertex-major, coordinates interleaved).
+  auto applyMetricInverse = [&](const Eigen::VectorXd& v) {
+    const Eigen::MatrixXd byCoordinate =
+        Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(v.data(), ni,
+                                                                                    3);
+    Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> w = metricSolver.solve(byCoordinate);
+    return Eigen::VectorXd(Eigen::Map<Eigen::VectorXd>(w.data(), 3 * ni));
+  };
+  Eigen::SimplicialLDLT<SpMat> preconditioner;
+  bool analysed = false;
+  // Least-norm Gauss-Newton direction dx = H^-1 J^T lambda, (J H^-1 J^T + mu I) lambda = r.
+  // Returns false when the preconditioner cannot be factorised (mu too small).
+  auto leastNormStep = [&](const SpMat& J, const SpMat& S0, double mu, Eigen::VectorXd& dx) {
+    SpMat S = S0;
+    for (int i = 0; i < ni; ++i) S.coeffRef(i, i) += mu;
+    if (!analysed) {
+      preconditioner.analyzePattern(S);
+      analysed = true;
+    }
+    preconditioner.factorize(S);
+    if (preconditioner.info() != Eigen::Success) return false;
+    Eigen::VectorXd lambda = preconditioner.solve(r);  // exact when H is diagonal
+    Eigen::VectorXd res = r - (J * applyMetricInverse(J.transpose() * lambda) + mu * lambda);
+    Eigen::VectorXd z = preconditioner.solve(res), p = z;
+    double rz = res.dot(z);
+    // Inexact Newton: a loose solve while far away, a tight one near convergence.
+    const double stop = std::clamp(r.norm(), o.linearTolerance, 1e-4) * r.norm();
+    for (int k = 0; k < o.maxLinearIterations && res.norm() > stop; ++k) {
+      const Eigen::VectorXd Ap = J * applyMetricInverse(J.transpose() * p) + mu * p;
+      const double alpha = rz / p.dot(Ap);
+      lambda += alpha * p;
+      res -= alpha * Ap;
+      z = preconditioner.solve(res);
+      const double rzNew = res.dot(z);
+      p = z + (rzNew / rz) * p;
+      rz = rzNew;
+    }
+    dx = applyMetricInverse(J.transpose() * lambda);
+    return dx.allFinite();
+  };
+
+  const MatrixX3d CP = faceCross(P.V, F);
+  double damping = o.damping;          // mu, relative to mean diag(J D^-1 J^T)
+  double radius = o.maxStepFraction;   // trust radius: max_v |step_v| / shortest edge at v
+  for (int it = 0;;) {
+    const double res = maxAbs(r);
+    if (static_cast<int>(result.residualHistory.size()) == it) result.residualHistory.push_back(res);
+    if (res <= o.tolerance) {
+      result.converged = true;
+      break;
+    }
+    // Stalled (the residual has not halved in 20 steps): leave it to the fallback.
+    if (it >= 40 && res > 0.5 * result.residualHistory[it - 20]) {
+      result.message = "the trust-region solver stalled";
+      break;
+    }
+    if (it >= o.maxIterations) {
+      result.message = "no convergence in " + std::to_string(o.maxIterations) + " iterations";
+      break;
+    }
+    progress.report("fl_mesh", std::min(1.0, static_cast<double>(it) / o.maxIterations));
+
+    updateMetric(X);
+    const SpMat J = angleSumJacobian(X, F, interior, columnOf, ni);
+    const SpMat JD = J * dInvSqrt.asDiagonal();
+    const SpMat S0 = JD * JD.transpose();
+    const double scale = std::max(S0.diagonal().mean(), 1e-300);
+    Eigen::VectorXd dx;
+    if (!leastNormStep(J, S0, damping * scale, dx)) {
+      damping *= 100;
+      if (damping > o.maxDamping) {
+        result.message = "the least-norm system cannot be solved (degenerate triangles?)";
+        break;
+      }
+      continue;
+    }
+    double m = 0;  // largest move relative to the vertex's shortest edge
+    for (int i = 0; i < ni; ++i) {
+      double shortest = std::numeric_limits<double>::infinity();
+      for (int a = t.adjacencyStart[interior[i]]; a < t.adjacencyStart[interior[i] + 1]; ++a)
+        shortest = std::min(shortest, (X.row(t.adjacency[a]) - X.row(interior[i])).norm());
+      m = std::max(m, dx.segment<3>(3 * i).norm() / shortest);
+    }
+    const Eigen::VectorXd Jdx = J * dx;
+    const double f0 = r.squaredNorm();
+    const MatrixX3d C0 = faceCross(X, F);
+    MatrixX3d Y = X;
+    Eigen::VectorXd rY;
+    bool accepted = false;
+    for (int k = 0; k < 3 && !accepted; ++k) {
+      const double step = std::min(1.0, radius / m);
+      for (int i = 0; i < ni; ++i)
+        Y.row(interior[i]) = X.row(interior[i]) + step * dx.segment<3>(3 * i).transpose();
+      const MatrixX3d CY = faceCross(Y, F);
+      if (facesStayValid(CP, C0, CY)) {
+        rY = angleResiduals(Y, F, interior);
+        const double predicted = f0 - (r - step * Jdx).squaredNorm();
+        const double actual = f0 - rY.squaredNorm();
+        if (predicted > 0 && actual > 0.1 * predicted) {
+          accepted = true;
+          if (actual > 0.75 * predicted) {
+            if (step < 1) radius = std::max(radius, 2 * step * m);
+            damping = std::max(o.damping, damping / 10);
+          }
+          break;
+        }
+      }
+      radius = 0.25 * step * m;
+    }
+    if (!accepted) {
+      damping *= 10;
+      radius = o.maxStepFraction;
+      if (damping > o.maxDamping) {
+        result.message =
+            "no step lowers the angle residual any more (a local minimum of |2*pi - theta|^2, or a "
+            "triangle about to collapse)";
+        break;
+      }
+      continue;
+    }
+    ++it;
+    ++result.iterations;
+
+    // (b) shape update: smooth the displacement and pull it towards P.
+    if (it <= o.shapeIterations) {
+      Eigen::MatrixXd d(ni, 3);
+      for (int i = 0; i < ni; ++i) d.row(i) = Y.row(interior[i]) - P.V.row(interior[i]);
+      const Eigen::MatrixXd dNew = shapeSolver.solve(d);
+      MatrixX3d Z = Y;
+      for (int i = 0; i < ni; ++i) Z.row(interior[i]) = P.V.row(interior[i]) + dNew.row(i);
+      if (facesStayValid(CP, faceCross(Y, F), faceCross(Z, F))) {
+        Y.swap(Z);
+        rY = angleResiduals(Y, F, interior);
+      }
+    }
+    X.swap(Y);
+    r.swap(rY);
+  }
+
+  result.maxAngleResidual = maxAbs(r);
+  result.maxDisplacement = nv ? (X - P.V).rowwise().norm().maxCoeff() : 0.0;
+  result.V = std::move(X);
+  if (result.converged || !o.fallback) return result;
+  // The trust-region path ran into a face at its validity limit or stalled: the first solver,
+  // from P, sometimes gets through such cases; keep whichever result has the smaller residual.
+  FlMeshResult legacy = legacyLeastNorm(P, o, progress);
+  legacy.iterations += result.iterations;
+  if (legacy.maxAngleResidual < result.maxAngleResidual) return legacy;
   return result;
 }
 

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include <cmath>
 #include <random>
 
@@ -102,6 +104,26 @@ TEST(FlMesh, ConvergesAndUnfoldsIsometrically) {
     EXPECT_LE(D.maxStrain, 1e-6) << name;
     EXPECT_EQ(D.flippedTriangles, 0) << name;
   }
+}
+
+// A doubly curved cap with its boundary fixed: all its curvature must be pushed to the boundary.
+// Converges, no face flips or collapses against P, and the boundary stays bitwise.
+TEST(FlMesh, ConvergesOnDoublyCurvedCap) {
+  const Patch P = test::loadSample("cap_paraboloid_cgal.obj");
+  const FlMeshResult r = makeFlattenable(P);
+  EXPECT_TRUE(r.converged) << r.message;
+  EXPECT_LE(maxInteriorDefect(P, r.V), 1e-9);
+  expectBoundaryBitwise(P, r.V);
+  for (int f = 0; f < P.numFaces(); ++f) {
+    auto cross = [&](const MatrixX3d& X) {
+      const Eigen::Vector3d a = X.row(P.F(f, 0)), b = X.row(P.F(f, 1)), c = X.row(P.F(f, 2));
+      return Eigen::Vector3d((b - a).cross(c - a));
+    };
+    const Eigen::Vector3d before = cross(P.V), after = cross(r.V);
+    EXPECT_GT(before.dot(after), 0) << "face " << f << " flipped";
+    EXPECT_GE(after.norm(), 0.05 * before.norm()) << "face " << f << " collapsed";
+  }
+  EXPECT_LE(r.maxDisplacement / P.diagonal(), 0.3);
 }
 
 TEST(FlMesh, IsDeterministic) {

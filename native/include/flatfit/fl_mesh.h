@@ -4,36 +4,43 @@
 //   argmin_{interior x}  w_pos J_pos + w_fair J_fair   s.t.  theta(v) = 2*pi  for interior v,
 //
 // solved as in Wang 2008 ("A least-norm approach to flattenable mesh surface processing") by
-// alternating
-//  (a) least-norm position estimation: linearise theta at the current positions,
-//      J dx = 2*pi - theta(x) = r (J: #interior by 3*#interior), and take the minimum-norm step
-//      dx = H^-1 J^T (J H^-1 J^T + mu I)^-1 r in the fixed metric
-//      |dx|_H^2 = sum_v w_p |dx_v|^2 / h_v^2 + w_f sum_edges |dx_i - dx_j|^2 / l_ij^2
-//      (h_v mean edge length at v, l_ij edge lengths of P: scale-free, and the edge term keeps
-//      neighbouring vertices moving together so short edges do not collapse). H is factorised
-//      once; the dual system is solved by conjugate gradients preconditioned with a sparse LDLT of
-//      J diag(H)^-1 J^T + mu I (fixed pattern: symbolic factorisation once). mu is
-//      Levenberg-Marquardt damping (lowered after
-//      an accepted full step, raised after a rejected one); each vertex moves at most
-//      maxStepFraction of its shortest edge; a backtracking line search demands an Armijo decrease
-//      of |r|^2 and refuses steps that flip or collapse a face;
-//  (b) least-squares shape update (the first `shapeIterations` iterations only): the displacement
-//      d = x - P becomes argmin |d - d_est|^2 + w_pos |d|^2 + w_fair |L d|^2, L the uniform graph
-//      Laplacian (J_fair smooths the displacement, which removes the zig-zag of least-norm steps
-//      without shrinking P's own curvature); a fixed matrix, factorised once.
-// The remaining iterations are pure (a) steps (damped Gauss-Newton on the constraints): mu falls
-// to `damping` and the convergence is quadratic, so the hard constraint ends at ~1e-12 rad.
+// least-norm Gauss-Newton steps on the angle-sum constraints, J dx = 2*pi - theta(x) = r
+// (J: #interior by 3*#interior): dx = H^-1 J^T (J H^-1 J^T + mu I)^-1 r, in the metric
+//   |dx|_H^2 = sum_v w_p |dx_v|^2 / h_v^2 + w_f sum_edges q_e^2 |dx_i - dx_j|^2 / l_ij^2
+// (h_v mean edge length of P at v, l_ij edge lengths of P, q_e = max(1, l_P^2 / l_X^2, area
+// ratio P / X of the edge's faces): edges and faces that have shrunk get stiffer, so the step
+// bends the patch instead of crushing triangles. H is refactorised each iteration (fixed
+// pattern); the dual system is solved by conjugate gradients preconditioned with a sparse LDLT of
+// J diag(H)^-1 J^T + mu I (symbolic factorisation once).
+// Globalisation: a trust region on the true residual. The Gauss-Newton direction is scaled so no
+// vertex moves more than `radius` times its shortest edge; the step is accepted when the actual
+// decrease of |r|^2 is at least 10 % of the linear prediction and no face flips or collapses
+// (turns > 90 degrees or loses 95 % of its area, in the step or against P); the radius doubles
+// after a good step (> 75 % of the prediction) and shrinks 4x (same direction, no new solve)
+// after a bad one; after 3 bad tries mu rises 10x. mu stays at `damping` while steps are good,
+// so the end is quadratic (~1e-12 rad). Path of a cap: the radius grows from 0.3 edge to tens of
+// edges as the linear model proves good, then a few full steps finish.
+// Shape update (the first `shapeIterations` accepted steps): the displacement d = x - P becomes
+// argmin |d - d_est|^2 + w_pos |d|^2 + w_fair |L d|^2 (L uniform graph Laplacian; a fixed matrix,
+// factorised once), skipped when it would flip or collapse a face.
+// Fallback (`fallback`): when the trust-region solver stops unconverged, the first solver of
+// this file (Levenberg-Marquardt with an Armijo line search, a per-vertex step cap and P's fixed
+// metric) is run from P and the result with the smaller residual is returned.
 //
 // Boundary vertices are never written: they are bitwise equal to the input. Deterministic (no
 // threads, no randomness): the same input gives bitwise the same output.
 // Preconditions: P is a valid patch (makePatch); any positions may be used (e.g. a perturbed
 // copy of the input patch). Shapes: P.V #V by 3, result V #V by 3 in P's vertex order.
-// Known limits: patches that are far from developable with the boundary held fixed (a whole
-// hemisphere cap, a shoe toe cap) need large motions and may stop at maxIterations with a
-// residual of ~1e-3 rad; `converged` and `message` say so.
-// Cost per iteration: one angle-sum Jacobian (O(F)), one or more sparse LDLT factorisations of
-// the #interior-square preconditioner (two-ring pattern), some tens of back-substitutions;
-// O(F) memory.
+// Known limits (measured, see bench/fl_mesh_bench.cpp): caps now converge (paraboloid,
+// hemisphere), but on some patches the Gauss-Newton path pushes a face to the validity limit
+// and the trust region stalls (sofa cushion cover, shoe toe cap, saddle, torso front); the
+// fallback then decides, and the residual floor is the first solver's (~1e-3 .. 2e-2 rad after
+// maxIterations). The hemisphere and paraboloid results move far from P (0.2 .. 0.3 of the
+// diagonal): with the boundary fixed, the nearest discrete-developable surface is far.
+// `converged` and `message` say what happened.
+// Cost per iteration: one angle-sum Jacobian (O(F)), one LLT of the metric and one LDLT of the
+// #interior-square preconditioner (two-ring pattern), some tens of back-substitutions; O(F)
+// memory.
 #pragma once
 
 #include <string>
@@ -58,7 +65,8 @@ struct FlMeshOptions {
   double maxDamping = 1e8;          // give up when mu would exceed this (relative, as above)
   double linearTolerance = 1e-10;   // relative residual of the conjugate-gradient solve in (a)
   int maxLinearIterations = 200;    // conjugate-gradient iterations per solve in (a)
-  int lineSearchHalvings = 3;       // step halvings tried per mu before mu is raised
+  int lineSearchHalvings = 3;       // fallback solver: step halvings tried per mu before mu rises
+  bool fallback = true;  // when the trust-region solver fails, rerun the first (LM) solver from P
 };
 
 struct FlMeshResult {
