@@ -1,5 +1,7 @@
 #include "flatfit/layout.h"
 
+#include "flatfit/metrics.h"
+
 #include <Eigen/Geometry>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
@@ -9,6 +11,8 @@
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "flatfit/metrics.h"
 
 namespace flatfit {
 
@@ -40,21 +44,6 @@ std::vector<LocalTriangle> localTriangles(const MatrixX3d& V, const MatrixX3i& F
     tris[f].area = 0.5 * twiceArea;
   }
   return tris;
-}
-
-MatrixX2i uniqueEdges(const MatrixX3i& F) {
-  std::vector<std::array<int, 2>> e;
-  e.reserve(3 * F.rows());
-  for (int f = 0; f < F.rows(); ++f)
-    for (int k = 0; k < 3; ++k) {
-      const int a = F(f, k), b = F(f, (k + 1) % 3);
-      e.push_back({std::min(a, b), std::max(a, b)});
-    }
-  std::sort(e.begin(), e.end());
-  e.erase(std::unique(e.begin(), e.end()), e.end());
-  MatrixX2i E(e.size(), 2);
-  for (std::size_t i = 0; i < e.size(); ++i) E.row(i) << e[i][0], e[i][1];
-  return E;
 }
 
 int farthestFrom(const MatrixX3d& V, const std::vector<char>& used, int from) {
@@ -135,17 +124,11 @@ PatternStrain patternStrain(const MatrixX3d& V, const MatrixX2d& U, const Matrix
   if (U.rows() != V.rows())
     throw std::invalid_argument("patternStrain: U and V need the same number of rows");
   PatternStrain s;
-  const MatrixX2i E = uniqueEdges(F);
-  double sum = 0;
-  for (int e = 0; e < E.rows(); ++e) {
-    const double l3 = (V.row(E(e, 0)) - V.row(E(e, 1))).norm();
-    const double l2 = (U.row(E(e, 0)) - U.row(E(e, 1))).norm();
-    const double strain =
-        l2 > 0 ? std::abs(l3 / l2 - 1.0) : std::numeric_limits<double>::infinity();
-    s.maxStrain = std::max(s.maxStrain, strain);
-    sum += strain;
+  const Eigen::VectorXd strain = edgeStrains(V, U, uniqueEdges(F));
+  if (strain.size()) {
+    s.maxStrain = strain.maxCoeff();
+    s.meanStrain = strain.mean();
   }
-  s.meanStrain = E.rows() ? sum / E.rows() : 0.0;
   for (int f = 0; f < F.rows(); ++f) {
     const Eigen::Vector2d a = U.row(F(f, 0)), b = U.row(F(f, 1)), c = U.row(F(f, 2));
     const double signedArea = (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();

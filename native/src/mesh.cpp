@@ -354,6 +354,21 @@ MeshCheck checkPatch(const MatrixX3d& V, const MatrixX3i& F) {
   return {};
 }
 
+MatrixX2i uniqueEdges(const MatrixX3i& F) {
+  std::vector<std::array<int, 2>> e;
+  e.reserve(3 * F.rows());
+  for (int f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int a = F(f, k), b = F(f, (k + 1) % 3);
+      e.push_back({std::min(a, b), std::max(a, b)});
+    }
+  std::sort(e.begin(), e.end());
+  e.erase(std::unique(e.begin(), e.end()), e.end());
+  MatrixX2i E(e.size(), 2);
+  for (std::size_t i = 0; i < e.size(); ++i) E.row(i) << e[i][0], e[i][1];
+  return E;
+}
+
 Topology buildTopology(int nv, const MatrixX3i& F) {
   const int nf = static_cast<int>(F.rows());
   Topology t;

@@ -517,21 +517,6 @@ RelaxResult relaxIn(const Eigen::MatrixXd& X0, const MatrixX2i& edges, const Eig
   return res;
 }
 
-MatrixX2i uniqueEdges(const MatrixX3i& F) {
-  std::vector<std::pair<int, int>> all;
-  all.reserve(3 * F.rows());
-  for (int f = 0; f < F.rows(); ++f)
-    for (int k = 0; k < 3; ++k) {
-      const int a = F(f, k), b = F(f, (k + 1) % 3);
-      all.emplace_back(std::min(a, b), std::max(a, b));
-    }
-  std::sort(all.begin(), all.end());
-  all.erase(std::unique(all.begin(), all.end()), all.end());
-  MatrixX2i E(all.size(), 2);
-  for (size_t e = 0; e < all.size(); ++e) E.row(e) << all[e].first, all[e].second;
-  return E;
-}
-
 }  // namespace
 
 RelaxResult relaxEdgeLengths(const Eigen::MatrixXd& X0, const MatrixX2i& edges,

@@ -75,6 +75,9 @@ struct Topology {
   bool isBoundaryEdge(int e) const { return edgeFaces(e, 1) < 0; }
 };
 
+// The unique edges (i < j, sorted) of any triangle soup.
+MatrixX2i uniqueEdges(const MatrixX3i& F);
+
 // Builds the tables for a manifold, consistently oriented mesh with one boundary loop.
 Topology buildTopology(int numVertices, const MatrixX3i& F);
 
