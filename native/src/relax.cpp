@@ -78,6 +78,8 @@ class FlipGuard {
     for (int f = 0; f < F.rows(); ++f) {
       const double a = area(state, f);
       sign_[f] = a > 0 ? 1 : (a < 0 ? -1 : 0);
+      // A triangle that is already (nearly) flat in the input only has to keep its sign.
+      if (!(std::abs(a) > kCollapse * longestSquared(state, f))) sign_[f] *= 2;
     }
     // Boundary corners: corners whose vertex lies on an edge used by one face only.
     std::map<std::pair<int, int>, int> count;
@@ -106,7 +108,11 @@ class FlipGuard {
   bool flips(const Eigen::VectorXd& state) const {
     if (!F_) return false;
     for (int f = 0; f < F_->rows(); ++f)
-      if (sign_[f] != 0 && !(sign_[f] * area(state, f) > 1e-12 * longestSquared(state, f))) return true;
+      if (sign_[f] != 0) {
+        const double a = (sign_[f] > 0 ? 1 : -1) * area(state, f);
+        const double floor = std::abs(sign_[f]) == 1 ? kCollapse * longestSquared(state, f) : 0.0;
+        if (!(a > floor)) return true;
+      }
     const std::vector<double> sums = boundaryAngleSums(state);
     for (int b = 0; b < numBoundary_; ++b)
       if (guardedFan_[b] && sums[b] >= kFullTurn) return true;
@@ -115,6 +121,7 @@ class FlipGuard {
 
  private:
   static constexpr double kFullTurn = 2 * M_PI - 1e-9;
+  static constexpr double kCollapse = 1e-12;  // twice the area over the longest edge squared
   std::vector<double> boundaryAngleSums(const Eigen::VectorXd& state) const {
     std::vector<double> sum(numBoundary_, 0.0);
     for (int c : boundaryCorners_) {
@@ -141,7 +148,7 @@ class FlipGuard {
   }
   const MatrixX3i* F_ = nullptr;
   int offset_ = 0;
-  std::vector<int> sign_;
+  std::vector<int> sign_;  // input orientation, +-1; +-2 when already nearly flat (sign only)
   std::vector<int> boundaryVertex_;   // vertex -> boundary slot, -1 inside
   std::vector<int> boundaryCorners_;  // 3 f + k of corners at boundary vertices
   std::vector<char> guardedFan_;      // per boundary slot: fan unfolded in the input
