@@ -116,6 +116,23 @@ SpMat shapeMatrix(const Patch& P, const std::vector<int>& columnOf, int ni, doub
   return A;
 }
 
+// Vertex -> column among the interior unknowns, -1 on the boundary.
+std::vector<int> interiorColumns(const Patch& P) {
+  std::vector<int> columnOf(P.numVertices(), -1);
+  const auto& interior = P.topology.interiorVertices;
+  for (std::size_t i = 0; i < interior.size(); ++i) columnOf[interior[i]] = static_cast<int>(i);
+  return columnOf;
+}
+
+// Factorises the shape update (b) once, when it is used at all.
+void factorShapeUpdate(Eigen::SimplicialLLT<SpMat>& solver, const Patch& P,
+                       const std::vector<int>& columnOf, int ni, const FlMeshOptions& o) {
+  if (o.shapeIterations <= 0 || ni == 0) return;
+  solver.compute(shapeMatrix(P, columnOf, ni, o.positionWeight, o.fairnessWeight));
+  if (solver.info() != Eigen::Success)
+    throw std::runtime_error("makeFlattenable: the shape-update matrix is not positive definite");
+}
+
 // The first solver (kept as the fallback): Levenberg-Marquardt on the least-norm step with a
 // per-vertex step cap, an Armijo line search and the fixed metric of P.
 FlMeshResult legacyLeastNorm(const Patch& P, const FlMeshOptions& o, const Progress& progress) {
@@ -124,8 +141,7 @@ FlMeshResult legacyLeastNorm(const Patch& P, const FlMeshOptions& o, const Progr
   const Topology& t = P.topology;
   const std::vector<int>& interior = t.interiorVertices;
   const int ni = static_cast<int>(interior.size());
-  std::vector<int> columnOf(nv, -1);
-  for (int i = 0; i < ni; ++i) columnOf[interior[i]] = i;
+  const std::vector<int> columnOf = interiorColumns(P);
 
   FlMeshResult result;
   MatrixX3d X = P.V;
@@ -134,11 +150,7 @@ FlMeshResult legacyLeastNorm(const Patch& P, const FlMeshOptions& o, const Progr
 
   // Shape update (b): factorised once.
   Eigen::SimplicialLLT<SpMat> shapeSolver;
-  if (o.shapeIterations > 0 && ni > 0) {
-    shapeSolver.compute(shapeMatrix(P, columnOf, ni, o.positionWeight, o.fairnessWeight));
-    if (shapeSolver.info() != Eigen::Success)
-      throw std::runtime_error("makeFlattenable: the shape-update matrix is not positive definite");
-  }
+  factorShapeUpdate(shapeSolver, P, columnOf, ni, o);
 
   // Step (a): dx = H^-1 J^T lambda with (J H^-1 J^T + mu I) lambda = r, H the step metric (the
   // same on x, y and z). H is fixed: factorised once. The dual system is solved by conjugate
@@ -296,8 +308,7 @@ FlMeshResult makeFlattenable(const Patch& P, const FlMeshOptions& o, const Progr
   const Topology& t = P.topology;
   const std::vector<int>& interior = t.interiorVertices;
   const int ni = static_cast<int>(interior.size());
-  std::vector<int> columnOf(nv, -1);
-  for (int i = 0; i < ni; ++i) columnOf[interior[i]] = i;
+  const std::vector<int> columnOf = interiorColumns(P);
 
   FlMeshResult result;
   MatrixX3d X = P.V;
@@ -306,11 +317,7 @@ FlMeshResult makeFlattenable(const Patch& P, const FlMeshOptions& o, const Progr
 
   // Shape update (b): factorised once.
   Eigen::SimplicialLLT<SpMat> shapeSolver;
-  if (o.shapeIterations > 0 && ni > 0) {
-    shapeSolver.compute(shapeMatrix(P, columnOf, ni, o.positionWeight, o.fairnessWeight));
-    if (shapeSolver.info() != Eigen::Success)
-      throw std::runtime_error("makeFlattenable: the shape-update matrix is not positive definite");
-  }
+  factorShapeUpdate(shapeSolver, P, columnOf, ni, o);
 
   // Step (a): dx = H^-1 J^T lambda with (J H^-1 J^T + mu I) lambda = r, H the step metric (the
   // same on x, y and z). H is fixed: factorised once. The dual system is solved by conjugate

@@ -9,21 +9,6 @@
 #include "flatfit/metrics.h"
 
 namespace flatfit {
-namespace {
-
-// E(M,P) / diagonal from closest points already computed for this state.
-double shapeErrorOf(const MatrixX3d& X, const MatrixX3i& F, const std::vector<ClosestPoint>& cp,
-                    double diagonal) {
-  const Eigen::VectorXd A = mixedVoronoiAreas(X, F);
-  double weighted = 0, total = 0;
-  for (int i = 0; i < X.rows(); ++i) {
-    weighted += A[i] * cp[i].distance;
-    total += A[i];
-  }
-  return total > 0 && diagonal > 0 ? weighted / total / diagonal : 0;
-}
-
-}  // namespace
 
 IsometricFitResult fitIsometric(const Patch& P, const ClosestPointQuery& onP, const MatrixX3d& V0,
                                 const MatrixX2d& U, const IsometricFitOptions& opt,
@@ -49,7 +34,7 @@ IsometricFitResult fitIsometric(const Patch& P, const ClosestPointQuery& onP, co
   MatrixX3d force(nv, 3);
 
   std::vector<ClosestPoint> cp = onP.queryAll(X, opt.threads);
-  r.initialError = r.error = shapeErrorOf(X, P.F, cp, diag);
+  r.initialError = r.error = areaWeightedMeanDistance(X, P.F, cp) / diag;
   r.maxStrain = maxEdgeStrain(X, edges, rest);
   r.V = X;
   r.errorHistory.push_back(r.error);
@@ -82,7 +67,7 @@ IsometricFitResult fitIsometric(const Patch& P, const ClosestPointQuery& onP, co
     r.steps = step;
 
     cp = onP.queryAll(X, opt.threads);
-    const double E = shapeErrorOf(X, P.F, cp, diag);
+    const double E = areaWeightedMeanDistance(X, P.F, cp) / diag;
     r.errorHistory.push_back(E);
     if (outcome.converged && E < r.error) {
       r.error = E;

@@ -137,20 +137,27 @@ Eigen::VectorXd mixedVoronoiAreas(const MatrixX3d& V, const MatrixX3i& F) {
   return A;
 }
 
+double areaWeightedMeanDistance(const MatrixX3d& V, const MatrixX3i& F,
+                                const std::vector<ClosestPoint>& closest) {
+  const Eigen::VectorXd A = mixedVoronoiAreas(V, F);
+  double weighted = 0, total = 0;
+  for (int i = 0; i < V.rows(); ++i) {
+    weighted += A[i] * closest[i].distance;
+    total += A[i];
+  }
+  return total > 0 ? weighted / total : 0;
+}
+
 ShapeError shapeError(const MatrixX3d& V, const MatrixX3i& F, const Patch& P,
                       const ClosestPointQuery& onP) {
   ShapeError s;
-  const Eigen::VectorXd A = mixedVoronoiAreas(V, F);
   const auto cp = onP.queryAll(V);
   s.distances.resize(V.rows());
-  double weighted = 0, total = 0;
   for (int i = 0; i < V.rows(); ++i) {
     s.distances[i] = cp[i].distance;
-    weighted += A[i] * cp[i].distance;
-    total += A[i];
     s.maxMToP = std::max(s.maxMToP, cp[i].distance);
   }
-  s.mean = total > 0 ? weighted / total : 0;
+  s.mean = areaWeightedMeanDistance(V, F, cp);
   const double diag = P.diagonal();
   s.meanOverDiagonal = diag > 0 ? s.mean / diag : 0;
   const ClosestPointQuery onM(V, F);

@@ -26,11 +26,7 @@ StageReport measure(const char* name, int iterations, double seconds, const Patc
   s.name = name;
   s.iterations = iterations;
   s.seconds = seconds;
-  const Eigen::VectorXd A = mixedVoronoiAreas(V, P.F);
-  const auto cp = onP.queryAll(V, 1);
-  double weighted = 0;
-  for (int i = 0; i < V.rows(); ++i) weighted += A[i] * cp[i].distance;
-  s.error = weighted / A.sum() / P.diagonal();
+  s.error = areaWeightedMeanDistance(V, P.F, onP.queryAll(V, 1)) / P.diagonal();
   const Eigen::VectorXd strain = edgeStrains(V, U, P.topology.edges);
   s.maxStrain = strain.maxCoeff();
   s.meanStrain = strain.mean();

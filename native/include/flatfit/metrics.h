@@ -33,6 +33,13 @@ Eigen::VectorXd vertexMaxStrain(const Eigen::VectorXd& strains, const MatrixX2i&
 // Mixed Voronoi area of each vertex (Meyer et al. 2002, obtuse triangles split 1/2, 1/4, 1/4).
 Eigen::VectorXd mixedVoronoiAreas(const MatrixX3d& V, const MatrixX3i& F);
 
+struct ClosestPoint;
+
+// E(M,P) of Eq. 2 from closest points already computed for every vertex of (V, F): the
+// mixed-Voronoi-area-weighted mean of their distances (not divided by the diagonal).
+double areaWeightedMeanDistance(const MatrixX3d& V, const MatrixX3i& F,
+                                const std::vector<ClosestPoint>& closest);
+
 struct ShapeError {
   double mean = 0;             // E(M,P): Voronoi-area-weighted mean distance M -> P
   double meanOverDiagonal = 0;  // E(M,P) / diagonal(P)
