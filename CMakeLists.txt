@@ -14,6 +14,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(FLATFIT_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(FLATFIT_BUILD_PYTHON "Build the pybind11 module into addon/flatfit/" ON)
 option(FLATFIT_BUILD_BENCH "Build the benchmarks in bench/" ON)
+option(FLATFIT_BUILD_FUZZ "Build the libFuzzer targets in native/fuzz/ (clang++ only; scripts/fuzz.sh)" OFF)
 
 # All dependencies are Debian packages (see scripts/setup.sh).
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -22,13 +23,17 @@ find_package(embree 3 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+# Pattern export (pattern_pieces, svg/dxf/pdf_export): Clipper offsets, dxflib, cairo.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(FLATFIT_EXPORT_DEPS REQUIRED IMPORTED_TARGET polyclipping dxflib cairo)
 
 # --- the library: one source per algorithm stage -------------------------------------------
 file(GLOB FLATFIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/native/src/*.cpp)
 # Compiled once as objects; the shared library and the Python module both take them.
 add_library(flatfit_objects OBJECT ${FLATFIT_SOURCES})
 target_include_directories(flatfit_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/native/include)
-target_link_libraries(flatfit_objects PUBLIC Eigen3::Eigen OpenMeshCore embree Threads::Threads)
+target_link_libraries(flatfit_objects PUBLIC Eigen3::Eigen OpenMeshCore embree Threads::Threads
+                      PkgConfig::FLATFIT_EXPORT_DEPS)
 target_compile_options(flatfit_objects PRIVATE -Wall -Wextra)
 add_library(flatfit SHARED)
 target_link_libraries(flatfit PUBLIC flatfit_objects)
@@ -85,4 +90,8 @@ if(FLATFIT_BUILD_BENCH)
     target_compile_definitions(${name} PRIVATE
       FLATFIT_SAMPLES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../shared/samples")
   endforeach()
+endif()
+
+if(FLATFIT_BUILD_FUZZ)
+  add_subdirectory(native/fuzz)
 endif()

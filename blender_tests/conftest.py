@@ -56,9 +56,12 @@ def addon():
         bpy.data.objects.remove(obj)
     for me in list(bpy.data.meshes):
         bpy.data.meshes.remove(me)
-    bpy.context.scene.flatfit.last_check.clear()
-    bpy.context.scene.flatfit.last_fit.clear()
-    bpy.context.scene.flatfit.property_unset("max_strain")
+    settings = bpy.context.scene.flatfit
+    settings.last_check.clear()
+    settings.last_fit.clear()
+    for key in settings.bl_rna.properties.keys():  # every setting back to its default
+        if key not in ("rna_type", "last_check", "last_fit"):
+            settings.property_unset(key)
     yield sys.modules[helpers.ADDON_NAME]
     if bpy.context.object is not None and bpy.context.object.mode != 'OBJECT':
         bpy.ops.object.mode_set(mode='OBJECT')

@@ -93,7 +93,6 @@ BAD = {
         [(0, 1, 2), (0, 3, 2)], "inconsistent_orientation", {0, 1, 2, 3}, {0, 1}),
     "closed_cube": (*_cube(), "closed", None, None),
     "hole": (*_hole(), "several_boundary_loops", {5, 6, 9, 10}, set()),
-    "two_components": (*_two_components(), "several_components", {9, 10, 11}, {4}),
     "zero_area_face": (
         [(0, 0, 0), (1, 0, 0), (0, 1, 0), (2, 0, 0)],
         [(0, 1, 2), (0, 3, 1)], "degenerate_face", {0, 1, 3}, {1}),
@@ -127,7 +126,7 @@ def test_bad_input_object_mode(addon, case):
         assert sel_polys == want_polys
 
 
-@pytest.mark.parametrize("case", ["non_manifold_vertex", "two_components", "duplicate_face", "hole"])
+@pytest.mark.parametrize("case", ["non_manifold_vertex", "duplicate_face", "hole"])
 def test_bad_input_edit_mode(addon, case):
     V, faces, problem, want_verts, want_polys = BAD[case]
     obj = helpers.make_object(case, V, faces)
@@ -324,7 +323,29 @@ class FakePanel:
         return [kw.get("text", "") for name, args, kw in self.log if name == "label"]
 
 
-@pytest.mark.parametrize("case", ["good", "two_components"])
+def test_loose_parts_are_separate_patches(addon):
+    """Two loose parts (no seam needed) are two patches, each checked on its own."""
+    obj = helpers.make_object("two_parts", *_two_components())
+    assert bpy.ops.mesh.flatfit_check() == {'FINISHED'}
+    v = verdict()
+    assert v.valid and v.num_patches == 2 and v.num_faces == 8 + 1
+
+
+def test_bad_patch_among_several_names_it(addon):
+    """A hole in one of two loose parts: the message names the patch, its vertices are selected."""
+    V, quads = _hole()
+    extra = np.array([[5, 0, 0], [6, 0, 0], [5, 1, 0]], dtype=float)
+    obj = helpers.make_object("parts", np.vstack([V, extra]), quads + [(16, 17, 18)])
+    helpers.select_all(obj.data)
+    before = helpers.snapshot(obj.data)
+    assert run_check() == {'CANCELLED'}
+    assert verdict().problem == "several_boundary_loops"
+    assert verdict().message.startswith("parts piece 1:"), verdict().message
+    assert helpers.selection(obj.data)[0] == {5, 6, 9, 10}
+    assert helpers.same_geometry(before, helpers.snapshot(obj.data))
+
+
+@pytest.mark.parametrize("case", ["good", "hole"])
 def test_panel_draws(addon, case):
     if case == "good":
         V, faces = helpers.grid(2, 2)
@@ -339,7 +360,9 @@ def test_panel_draws(addon, case):
     panel_cls.draw(before, bpy.context)
     assert "Not checked yet" in before.texts()
     assert any(name == "operator" and args[0] == "mesh.flatfit_check" for name, args, _ in before.log)
-    assert any(name == "prop" and args[1] == "max_strain" for name, args, _ in before.log)
+    fit_panel = FakePanel()
+    bpy.types.VIEW3D_PT_flatfit_fit.draw(fit_panel, bpy.context)
+    assert any(name == "prop" and args[1] == "max_strain" for name, args, _ in fit_panel.log)
 
     run_check()
     after = FakePanel()
@@ -348,5 +371,4 @@ def test_panel_draws(addon, case):
     if case == "good":
         assert "Valid patch" in texts and "8" in texts  # 8 triangles
     else:
-        assert "Several components" in texts
-        assert any("separate parts" in t for t in texts)
+        assert "Several boundary loops" in texts

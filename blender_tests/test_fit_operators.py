@@ -443,7 +443,7 @@ def test_settings_defaults(addon):
     assert s.bl_rna.properties["fit_tolerance"].subtype == 'PERCENTAGE'
     op = bpy.types.MESH_OT_flatfit_fit
     kwargs = op.fit_kwargs(op, s)
-    assert kwargs == dict(method="direct", max_strain=pytest.approx(0.05),
+    assert kwargs == dict(method="auto", max_strain=pytest.approx(0.05),
                           fit_tolerance=pytest.approx(0.10), w1=pytest.approx(0.01),
                           w2=pytest.approx(1.0), bending=0.0, perturbations=10, seed=1,
                           perturb_magnitude=pytest.approx(0.03), anchors=0)
@@ -456,29 +456,38 @@ def test_settings_defaults(addon):
 def test_panels_draw_buttons_results_and_advanced(addon):
     from test_check_operator import FakePanel
 
+    def draw(cls):
+        panel = FakePanel()
+        cls.draw(panel, bpy.context)
+        return panel
+
     V, quads = paraboloid(4)
     helpers.make_object("panel", V, quads)
-    main = bpy.types.VIEW3D_PT_flatfit_main
-    panel = FakePanel()
-    main.draw(panel, bpy.context)
-    ops = [args[0] for name, args, _ in panel.log if name == "operator"]
-    assert ops == ["mesh.flatfit_check", "mesh.flatfit_fl_mesh", "mesh.flatfit_fit"]
-    assert not any(t.startswith("Result") for t in panel.texts())
+    ops = [args[0] for name, args, _ in draw(bpy.types.VIEW3D_PT_flatfit_main).log if name == "operator"]
+    assert ops == ["mesh.flatfit_check"]
+    fit_panel = draw(bpy.types.VIEW3D_PT_flatfit_fit)
+    ops = [args[0] for name, args, _ in fit_panel.log if name == "operator"]
+    assert ops == ["mesh.flatfit_fl_mesh", "mesh.flatfit_fit"]
+    props = [args[1] for name, args, _ in fit_panel.log if name == "prop"]
+    assert props == ["material", "max_strain", "perturbations", "seed", "method", "keep_original",
+                     "create_pattern", "uv_mode", "piece_spacing"]
+    assert all(p in bpy.context.scene.flatfit.bl_rna.properties for p in props)
+    assert "No fit yet" in draw(bpy.types.VIEW3D_PT_flatfit_results).texts()
 
     assert run_op("flatfit_fit")[0] == {'FINISHED'}
-    panel = FakePanel()
-    main.draw(panel, bpy.context)
-    texts = panel.texts()
-    assert "Result: Fit Flattenable" in texts and "Max strain" in texts
+    results = draw(bpy.types.VIEW3D_PT_flatfit_results)
+    texts = results.texts()
+    assert "Result: Fit Flattenable" in texts and "Max strain" in texts and "Shape error E" in texts
     assert any("limit 5 %" in t for t in texts)
+    assert any(name == "prop" and args[1] == "display" for name, args, _ in results.log)
+    pattern_ops = [args[0] for name, args, _ in draw(bpy.types.VIEW3D_PT_flatfit_pattern).log
+                   if name == "operator"]
+    assert pattern_ops[0] == "mesh.flatfit_pattern_object"
 
     adv = bpy.types.VIEW3D_PT_flatfit_advanced
-    assert adv.bl_parent_id == "VIEW3D_PT_flatfit_main" and adv.bl_options == {'DEFAULT_CLOSED'}
-    panel = FakePanel()
-    adv.draw(panel, bpy.context)
-    props = [args[1] for name, args, _ in panel.log if name == "prop"]
-    assert props == ["fit_tolerance", "w1", "w2", "bending", "perturbations", "seed",
-                     "perturb_magnitude", "anchors"]
+    assert adv.bl_parent_id == "VIEW3D_PT_flatfit_fit" and adv.bl_options == {'DEFAULT_CLOSED'}
+    props = [args[1] for name, args, _ in draw(adv).log if name == "prop"]
+    assert props == ["fit_tolerance", "w1", "w2", "bending", "perturb_magnitude", "anchors"]
 
 
 # --- the interactive path, driven by hand (headless Blender has no event loop) ----------------

@@ -26,6 +26,11 @@ def registered():
         "fl_operator": hasattr(bpy.types, "MESH_OT_flatfit_fl_mesh"),
         "panel": hasattr(bpy.types, "VIEW3D_PT_flatfit_main"),
         "advanced_panel": hasattr(bpy.types, "VIEW3D_PT_flatfit_advanced"),
+        "section_panels": [hasattr(bpy.types, f"VIEW3D_PT_flatfit_{n}")
+                           for n in ("fit", "results", "pattern")] != [False] * 3,
+        "pattern_operator": hasattr(bpy.types, "MESH_OT_flatfit_pattern_object"),
+        "load_handler": any(getattr(h, "__module__", "").startswith("flatfit")
+                            for h in bpy.app.handlers.load_pre),
         "scene_property": hasattr(bpy.types.Scene, "flatfit")
         or "flatfit" in bpy.types.Scene.bl_rna.properties.keys(),
         "property_groups": any(cls.is_registered for cls in _property_groups()),
@@ -46,9 +51,15 @@ def test_bl_info(addon):
 
 def test_disable_removes_everything(addon):
     assert all(registered().values())
+    # Every class the add-on registers is in its classes tuple, and each one goes away.
+    names = [cls.__name__ for cls in addon.classes]
+    assert {"MESH_OT_flatfit_pattern_object", "VIEW3D_PT_flatfit_results"} <= set(names)
+    assert all(cls.is_registered for cls in addon.classes)
     addon_utils.disable(helpers.ADDON_NAME, default_set=True)
     try:
         assert not any(registered().values()), registered()
+        assert not any(cls.is_registered for cls in addon.classes)
+        assert not any(hasattr(bpy.types, n) for n in names)
         with pytest.raises((AttributeError, RuntimeError, KeyError)):
             bpy.ops.mesh.flatfit_check()
         assert helpers.ADDON_NAME not in bpy.context.preferences.addons

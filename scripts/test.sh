@@ -5,4 +5,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/build.sh
 ctest --test-dir build --output-on-failure -j"$(nproc)"
+python3 scripts/test_docs_commands.py  # every CLI command shown in README.md and docs/*.md
 scripts/blender_tests.sh

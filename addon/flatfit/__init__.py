@@ -23,22 +23,29 @@ if bpy is not None:
     import importlib
 
     if "properties" in locals():  # F8 / script reload: pick up edited sources
+        patches = importlib.reload(patches)  # noqa: F821
         core = importlib.reload(core)  # noqa: F821
+        display = importlib.reload(display)  # noqa: F821
         mesh_io = importlib.reload(mesh_io)  # noqa: F821
         properties = importlib.reload(properties)  # noqa: F821
         operators = importlib.reload(operators)  # noqa: F821
         panels = importlib.reload(panels)  # noqa: F821
+        export_core = importlib.reload(export_core)  # noqa: F821
+        export = importlib.reload(export)  # noqa: F821
     else:
-        from . import core, mesh_io, operators, panels, properties
+        from . import core, display, mesh_io, operators, panels, patches, properties
+        from . import export, export_core
 
-    classes = properties.classes + operators.classes + panels.classes
+    classes = properties.classes + operators.classes + panels.classes + export.classes
 
     def register():
         for cls in classes:
             bpy.utils.register_class(cls)
         properties.register_properties()
+        operators.register_handlers()
 
     def unregister():
+        operators.unregister_handlers()
         properties.unregister_properties()
         for cls in reversed(classes):
             bpy.utils.unregister_class(cls)

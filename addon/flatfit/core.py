@@ -12,10 +12,17 @@ Shape conventions (same as the C++ library):
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import importlib
+import os
 
 import numpy as np
+
+try:  # part of the add-on package, or imported as a loose module next to patches.py
+    from . import patches as _patches
+except ImportError:  # pragma: no cover - `import core` with addon/flatfit on sys.path
+    import patches as _patches
 
 _INT32 = np.iinfo(np.int32)
 
@@ -163,8 +170,11 @@ def require_patch(V, F) -> CheckResult:
 
 # --- fitting ----------------------------------------------------------------------------------
 
-FIT_METHODS = ("fl", "direct")  # "fl": FL-mesh processing + layout only (strain ~0, larger
-#                                  shape error); "direct": fit + relax to the strain limit
+FIT_METHODS = ("fl", "direct", "multiscale", "auto")
+# "fl": FL-mesh processing + layout only (strain ~0, larger shape error); "direct": fit + relax
+# to the strain limit; "multiscale": coarse-to-fine for dense patches (paper Sec. 3); "auto":
+# multiscale above a few thousand faces, else direct. A native module built before multiscale
+# existed knows only "fl" and "direct": there "auto" runs as "direct" (see _native_fit).
 
 
 class FitError(RuntimeError):
@@ -256,7 +266,17 @@ def _whole(name: str, value, minimum: int) -> int:
 
 def _native_fit(V, F, options, progress):
     """The one call into the native pipeline (a seam for tests)."""
-    return native().fit(V, F, options, progress)
+    try:
+        return native().fit(V, F, options, progress)
+    except ValueError as err:
+        # An older native module without multiscale: "auto" means "direct" there. The options
+        # are checked before any work, so retrying costs nothing.
+        if options.get("method") == "auto" and "unknown method" in str(err):
+            return native().fit(V, F, dict(options, method="direct"), progress)
+        if options.get("method") == "multiscale" and "unknown method" in str(err):
+            raise ValueError("this build of flatfit has no multiscale method: rebuild the native "
+                             "module, or choose Auto or Direct") from err
+        raise
 
 
 def fit_patch(V, F, progress=None, **options) -> FitResult:
@@ -370,3 +390,379 @@ def world_from_local(local, matrix) -> np.ndarray:
     local = np.asarray(local, dtype=np.float64)
     matrix = np.asarray(matrix, dtype=np.float64)
     return local @ matrix[:3, :3].T + matrix[:3, 3]
+
+
+# --- several patches in one mesh ----------------------------------------------------------------
+
+@dataclasses.dataclass
+class PatchFit:
+    """One patch of a `fit_mesh` result."""
+
+    patch: "_patches.Patch"  # name, triangles (rows of the mesh's F), vertices, local F
+    fit: FitResult  # in the patch's local numbering
+    U: np.ndarray  # #local vertices by 2: fit.U turned to face the viewer (patches.orient_piece)
+    offset: np.ndarray  # (2,) translation of this piece in the packed layout
+
+    @property
+    def name(self) -> str:
+        return self.patch.name
+
+    def pattern(self) -> np.ndarray:
+        """#local vertices by 2: the piece's pattern points in the packed layout (true scale)."""
+        return self.U + self.offset
+
+
+@dataclasses.dataclass
+class MeshFitResult:
+    """Result of `fit_mesh`: one mesh, one or more patches fitted separately, one layout."""
+
+    V: np.ndarray  # #V by 3 float64: the result's vertices (same topology: every vertex of the
+    #                input, those of no triangle unchanged)
+    corner_U: np.ndarray  # #T by 3 by 2: pattern point of each triangle corner, packed, true scale
+    patches: list  # PatchFit per patch, in label order (patch: the result's patch)
+    metrics: dict  # combined over patches, see combine_metrics
+    seconds: float  # wall time of the whole call
+    method: str
+    max_strain: float  # the limit asked for (fraction)
+    F: np.ndarray = None  # #T by 3: the result's triangles (the input's unless remeshed)
+    remeshed: bool = False  # the fit changed the connectivity (method "multiscale")
+    input_patches: list = None  # the input's patches.Patch, in the same order
+    source_vertex: np.ndarray = None  # remeshed: #V input vertex at the same position, or -1
+
+    def summary(self) -> str:
+        m = self.metrics
+        pieces = f"{len(self.patches)} patches, " if len(self.patches) > 1 else ""
+        return (f"{pieces}max strain {100 * m['max_strain']:.3g} %, mean {100 * m['mean_strain']:.3g} %, "
+                f"E/diagonal {m['shape_error_over_diagonal']:.3g}, {self.seconds:.2f} s")
+
+
+def _area(V, F) -> float:
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    if not len(F):
+        return 0.0
+    return 0.5 * float(np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]),
+                                      axis=1).sum())
+
+
+def combine_metrics(parts, num_vertices: int, diagonal: float) -> dict:
+    """Metrics of a whole mesh from its patches' metrics. parts: (rows, metrics dict, area of
+    the patch's M) per patch, rows: the whole mesh's vertex of each vertex of the patch's M. Max values are maxima; the mean strain is the mean over all
+    patches' edges (a seam edge counts once per side); E is area-weighted (E's weights, the
+    Voronoi areas of M, sum to M's area, so this is E over the whole M) and divided by the
+    whole input's bounding-box diagonal. vertex_strain / vertex_distance: #V, the max over the
+    patches a vertex belongs to (0 for vertices of no triangle)."""
+    out = {"max_strain": 0.0, "mean_strain": 0.0, "shape_error": 0.0,
+           "shape_error_over_diagonal": 0.0, "max_distance_m_to_p": 0.0,
+           "max_distance_p_to_m": 0.0, "boundary_gap": 0.0, "flipped": 0, "degenerate": 0,
+           "overlaps": False}
+    strain = np.zeros(num_vertices)
+    distance = np.zeros(num_vertices)
+    edges = area = 0.0
+    for rows, m, a in parts:
+        ne = len(m["edge_strain"])
+        out["mean_strain"] += m["mean_strain"] * ne
+        edges += ne
+        out["shape_error"] += m["shape_error"] * a
+        area += a
+        for key in ("max_strain", "max_distance_m_to_p", "max_distance_p_to_m", "boundary_gap"):
+            out[key] = max(out[key], float(m[key]))
+        out["flipped"] += int(m["flipped"])
+        out["degenerate"] += int(m["degenerate"])
+        out["overlaps"] = bool(out["overlaps"] or m["overlaps"])
+        np.maximum.at(strain, rows, np.asarray(m["vertex_strain"], dtype=np.float64).reshape(-1))
+        np.maximum.at(distance, rows, np.asarray(m["vertex_distance"], dtype=np.float64).reshape(-1))
+    out["mean_strain"] = out["mean_strain"] / edges if edges else 0.0
+    out["shape_error"] = out["shape_error"] / area if area else 0.0
+    out["shape_error_over_diagonal"] = out["shape_error"] / diagonal if diagonal > 0 else 0.0
+    out["vertex_strain"] = strain
+    out["vertex_distance"] = distance
+    out["num_patches"] = len(parts)
+    return out
+
+
+def _diagonal(V, F) -> float:
+    used = np.unique(np.asarray(F).reshape(-1))
+    if not used.size:
+        return 0.0
+    P = np.asarray(V)[used]
+    return float(np.linalg.norm(P.max(axis=0) - P.min(axis=0)))
+
+
+def corner_pattern(patch_fits, num_triangles: int) -> np.ndarray:
+    """#T by 3 by 2 corner pattern points of the packed layout."""
+    out = np.zeros((num_triangles, 3, 2))
+    for pf in patch_fits:
+        out[pf.patch.triangles] = pf.pattern()[pf.patch.F]
+    return out
+
+
+def mesh_metrics(P_V, P_F, patch_list, V, corner_U, out_patches=None) -> dict:
+    """Combined metrics of a result (V #V by 3, corner_U #T by 3 by 2 over the result's
+    triangles) against the input (P_V, P_F), patch by patch (patch_list: the input's
+    patches.Patch; out_patches: the result's, when the fit changed the topology). The operators
+    call it on the data as Blender stores it (float32) so that the figures match what any
+    reader recomputes."""
+    P_V = as_vertices(P_V, "P_V")
+    P_F = as_faces(P_F, "P_F")
+    V = as_vertices(V)
+    corner_U = np.asarray(corner_U, dtype=np.float64).reshape(-1, 3, 2)
+    parts = []
+    for pin, pout in zip(patch_list, out_patches or patch_list):
+        U = np.zeros((len(pout.vertices), 2))
+        U[pout.F.reshape(-1)] = corner_U[pout.triangles].reshape(-1, 2)
+        Vp = V[pout.vertices]
+        m = result_metrics(P_V[pin.vertices], pin.F, Vp, U, pout.F)
+        parts.append((pout.vertices, m, _area(Vp, pout.F)))
+    return combine_metrics(parts, len(V), _diagonal(P_V, P_F))
+
+
+def default_workers(num_patches: int) -> int:
+    """Patches fitted at once: one per core, at most one per patch."""
+    return max(1, min(num_patches, os.cpu_count() or 1))
+
+
+def fit_mesh(V, F, triangle_patch=None, names=None, progress=None, gap=None, workers=None,
+             **options) -> MeshFitResult:
+    """Fits every patch of a mesh and lays the pieces out in one pattern.
+
+    V #V by 3, F #T by 3 (triangles). triangle_patch: #T patch label of each triangle (0..k-1;
+    default: one patch, or use patches.polygon_patches to split along seams / loose parts).
+    names: k patch names. gap: space between pieces in the layout (length; default 5 % of
+    the largest piece). workers: patches fitted at once (default one per core; each fit then
+    uses cpu_count // workers threads for its candidates unless `threads` is given; the result
+    does not depend on either). options: as fit_patch.
+
+    progress(stage, fraction, candidate, candidates, patch, patches) -> bool; False cancels.
+
+    Every patch interpolates its boundary, so vertices shared by neighbouring patches along a
+    seam stay where they are and the patches still meet. Raises like fit_patch; an error in one
+    patch stops the others and names the patch (PatchError indices are the mesh's own)."""
+    start = _now()
+    V = as_vertices(V)
+    F = as_faces(F)
+    checked = fit_options(**options)  # validate before any work
+    if triangle_patch is None:
+        triangle_patch = np.zeros(len(F), dtype=np.int64)
+    patch_list = _patches.split_triangles(F, triangle_patch, names)
+    if not patch_list:
+        raise PatchError(CheckResult(ok=False, problem="empty", message="The mesh has no faces.",
+                                     vertices=np.empty(0, np.int64), faces=np.empty(0, np.int64),
+                                     stats={}))
+    if workers is None:
+        workers = default_workers(len(patch_list))
+    workers = _whole("workers", workers, minimum=1)
+    if "threads" not in options and workers > 1:
+        options = dict(options, threads=max(1, (os.cpu_count() or 1) // workers))
+    if progress is not None and not callable(progress):
+        raise ValueError("progress must be callable")
+
+    stop = []  # set once any patch fails or cancels: the others stop at their next report
+
+    def run(k, patch):
+        def report(stage, fraction, candidate, candidates):
+            if stop:
+                return False
+            if progress is None:
+                return True
+            return progress(stage, fraction, candidate, candidates, k, len(patch_list))
+        try:
+            return fit_patch(V[patch.vertices], patch.F, progress=report, **options)
+        except BaseException:
+            stop.append(k)
+            raise
+
+    results = [None] * len(patch_list)
+    errors = {}
+    if workers == 1 or len(patch_list) == 1:
+        for k, patch in enumerate(patch_list):
+            try:
+                results[k] = run(k, patch)
+            except BaseException as err:  # noqa: BLE001 - re-raised below
+                errors[k] = err
+                break
+    else:
+        with concurrent.futures.ThreadPoolExecutor(max_workers=workers,
+                                                   thread_name_prefix="flatfit-patch") as pool:
+            futures = [pool.submit(run, k, p) for k, p in enumerate(patch_list)]
+            for k, fut in enumerate(futures):
+                try:
+                    results[k] = fut.result()
+                except BaseException as err:  # noqa: BLE001 - re-raised below
+                    errors[k] = err
+    if errors:
+        _raise_patch_error(errors, stop, patch_list)
+
+    if any(not _same_topology(p, r) for p, r in zip(patch_list, results)):
+        return _assemble_remeshed(V, F, patch_list, results, gap, checked, start)
+
+    out_V = V.copy()
+    assigned = np.zeros(len(V), dtype=bool)
+    for patch, r in zip(patch_list, results):
+        rows = patch.vertices[r.input_index]
+        shared = assigned[rows]
+        if not np.array_equal(out_V[rows[shared]], r.V[shared]):
+            raise FitError(f"{patch.name}: vertices it shares with another patch moved, so the "
+                           "patches would no longer meet (please report this)")
+        out_V[rows] = r.V
+        assigned[rows] = True
+
+    oriented = []  # each piece turned (never mirrored) as its 3D shape faces the viewer
+    for patch, r in zip(patch_list, results):
+        U = np.zeros((len(patch.vertices), 2))
+        U[r.input_index] = _patches.orient_piece(r.U, r.V, r.F)
+        oriented.append(U)
+    pieces = [U[np.unique(p.F)] for U, p in zip(oriented, patch_list)]
+    if gap is None:
+        extent = max(float(np.max(p.max(axis=0) - p.min(axis=0))) for p in pieces)
+        gap = 0.05 * extent
+    offsets = _patches.pack_offsets(pieces, gap)
+    patch_fits = [PatchFit(patch=p, fit=r, U=U, offset=o)
+                  for p, r, U, o in zip(patch_list, results, oriented, offsets)]
+    parts = [(p.vertices[r.input_index], r.metrics, _area(r.V, r.F))
+             for p, r in zip(patch_list, results)]
+    return MeshFitResult(
+        V=out_V, corner_U=corner_pattern(patch_fits, len(F)), patches=patch_fits,
+        metrics=combine_metrics(parts, len(V), _diagonal(V, F)), seconds=_now() - start,
+        method=checked["method"], max_strain=checked["max_strain"], F=F, remeshed=False,
+        input_patches=patch_list)
+
+
+def _same_topology(patch, r) -> bool:
+    """Whether fit result r has the patch's own triangles (rows follow input_index)."""
+    return (len(r.V) == len(r.input_index) and r.F.shape == patch.F.shape
+            and np.array_equal(r.input_index[r.F], patch.F))
+
+
+def _boundary_vertices(F) -> np.ndarray:
+    e = np.sort(np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    uniq, count = np.unique(e, axis=0, return_counts=True)
+    return np.unique(uniq[count == 1])
+
+
+def _place_pieces(patch_list, oriented, gap):
+    pieces = [U[np.unique(p.F)] for U, p in zip(oriented, patch_list)]
+    if gap is None:
+        gap = 0.05 * max(float(np.max(p.max(axis=0) - p.min(axis=0))) for p in pieces)
+    return _patches.pack_offsets(pieces, gap)
+
+
+def _assemble_remeshed(V, F, patch_list, results, gap, checked, start) -> MeshFitResult:
+    """One mesh from patch results with their own connectivity (multiscale). A boundary vertex
+    of a patch's M sits at an exact position of its patch's boundary (the fit's promise), so
+    patches that shared a seam share those vertices again: boundary vertices at the same
+    position become one vertex. Interior vertices are each patch's own."""
+    rows_of, source = [], []  # source[row]: input vertex at that position, or -1
+    key_to_row = {}
+    n = 0  # rows are created in order
+    for patch, r in zip(patch_list, results):
+        rows = np.full(len(r.V), -1, dtype=np.int64)
+        input_at = {V[v].tobytes(): v for v in patch.vertices[_boundary_vertices(patch.F)]}
+        for i in _boundary_vertices(r.F):
+            key = r.V[i].tobytes()
+            if key not in key_to_row:
+                key_to_row[key] = n
+                source.append(input_at.get(key, -1))
+                n += 1
+            rows[i] = key_to_row[key]
+        inner = rows < 0
+        rows[inner] = n + np.arange(int(inner.sum()))
+        n += int(inner.sum())
+        source += [-1] * int(inner.sum())
+        rows_of.append(rows)
+    out = np.empty((n, 3))
+    for rows, r in zip(rows_of, results):
+        out[rows] = r.V  # shared rows get the same position from each side
+    F_out = np.vstack([rows[r.F] for rows, r in zip(rows_of, results)]).astype(np.int32)
+    label = np.repeat(np.arange(len(results)), [len(r.F) for r in results])
+    out_patches = _patches.split_triangles(F_out, label, [p.name for p in patch_list])
+    oriented = []
+    for pout, rows, r in zip(out_patches, rows_of, results):
+        U = np.zeros((len(pout.vertices), 2))
+        U[np.searchsorted(pout.vertices, rows)] = _patches.orient_piece(r.U, r.V, r.F)
+        oriented.append(U)
+    offsets = _place_pieces(out_patches, oriented, gap)
+    patch_fits = [PatchFit(patch=p, fit=r, U=U, offset=o)
+                  for p, r, U, o in zip(out_patches, results, oriented, offsets)]
+    parts = [(rows, r.metrics, _area(r.V, r.F)) for rows, r in zip(rows_of, results)]
+    return MeshFitResult(
+        V=out, corner_U=corner_pattern(patch_fits, len(F_out)), patches=patch_fits,
+        metrics=combine_metrics(parts, n, _diagonal(V, F)), seconds=_now() - start,
+        method=checked["method"], max_strain=checked["max_strain"], F=F_out, remeshed=True,
+        input_patches=patch_list, source_vertex=np.asarray(source, dtype=np.int64))
+
+
+def _raise_patch_error(errors, stop, patch_list):
+    """Re-raises the error of the patch that failed first (not a Cancelled it caused)."""
+    first = stop[0] if stop and stop[0] in errors else min(errors)
+    err = errors[first]
+    if isinstance(err, Cancelled) or not isinstance(err, Exception):
+        raise err
+    patch = patch_list[first]
+    prefix = f"{patch.name}: " if len(patch_list) > 1 else ""
+    if isinstance(err, PatchError):
+        r = err.result
+        verts = r.vertices[(r.vertices >= 0) & (r.vertices < len(patch.vertices))]
+        faces = r.faces[(r.faces >= 0) & (r.faces < len(patch.triangles))]
+        raise PatchError(dataclasses.replace(
+            r, message=prefix + r.message, vertices=patch.vertices[verts],
+            faces=patch.triangles[faces])) from err
+    if prefix:
+        if isinstance(err, (FitError, ValueError)):
+            raise type(err)(prefix + str(err)) from err
+    raise err
+
+
+def _now() -> float:
+    import time
+    return time.perf_counter()
+
+
+def normalised_layout(corner_U):
+    """(corner_U moved and scaled uniformly into the unit square, scale) where scale is the
+    length of one UV unit (true-scale lengths = normalised lengths * scale)."""
+    corner_U = np.asarray(corner_U, dtype=np.float64)
+    flat = corner_U.reshape(-1, 2)
+    if not len(flat):
+        return corner_U.copy(), 1.0
+    lo = flat.min(axis=0)
+    scale = float(np.max(flat.max(axis=0) - lo))
+    if not scale > 0:
+        scale = 1.0
+    return (corner_U - lo) / scale, scale
+
+
+def write_result_obj(path, V, F, corner_U, patch_list=None) -> None:
+    """Writes the file contract (ARCHITECTURE.md): `v` (M), `vt` (pattern), `f a/ta b/tb c/tc`.
+    With one patch there is one vt per vertex, in vertex order (vertices of no triangle get
+    0 0); with several, one vt per (vertex, piece) and a `g NAME` line before each piece."""
+    V = as_vertices(V)
+    F = as_faces(F)
+    corner_U = np.asarray(corner_U, dtype=np.float64).reshape(len(F), 3, 2)
+    if patch_list is None:
+        patch_list = _patches.split_triangles(F, np.zeros(len(F), dtype=np.int64))
+    lines = [f"v {x:.9g} {y:.9g} {z:.9g}\n" for x, y, z in V]
+    if len(patch_list) == 1:
+        T = np.zeros((len(V), 2))
+        T[F.reshape(-1)] = corner_U.reshape(-1, 2)
+        corner_t = F.astype(np.int64)
+        groups = [(None, np.arange(len(F)))]
+    else:
+        rows, corner_t, base = [], np.zeros((len(F), 3), dtype=np.int64), 0
+        groups = []
+        for patch in patch_list:
+            U = np.zeros((len(patch.vertices), 2))
+            U[patch.F.reshape(-1)] = corner_U[patch.triangles].reshape(-1, 2)
+            rows.append(U)
+            corner_t[patch.triangles] = patch.F + base
+            base += len(U)
+            groups.append((patch.name, patch.triangles))
+        T = np.vstack(rows)
+    lines += [f"vt {u:.9g} {v:.9g}\n" for u, v in T]
+    for name, tris in groups:
+        if name is not None:
+            lines.append(f"g {name.replace(' ', '_')}\n")
+        for (a, b, c), (ta, tb, tc) in zip(F[tris] + 1, corner_t[tris] + 1):
+            lines.append(f"f {a}/{ta} {b}/{tb} {c}/{tc}\n")
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.writelines(lines)

@@ -42,3 +42,26 @@ def distance_colors(distance) -> np.ndarray:
     if not scale > 0.0:
         scale = 1.0  # all zero: all blue
     return strain_colors(np.clip(distance, 0.0, scale), scale)
+
+
+LAYER_OF_DISPLAY = {'STRAIN': "Strain", 'FIT_ERROR': "Fit Error"}
+
+
+def show_result_layer(context, which: str) -> bool:
+    """Makes colour attribute "Strain" or "Fit Error" (which: 'STRAIN' / 'FIT_ERROR') the active
+    one on the last fitted object, and switches the viewports to show it. Returns whether the
+    layer was found."""
+    import bpy
+
+    fit = context.scene.flatfit.last_fit
+    obj = bpy.data.objects.get(fit.object_name) if fit.done else None
+    if obj is None or obj.type != 'MESH':
+        return False
+    me = obj.data
+    attr = me.color_attributes.get(LAYER_OF_DISPLAY.get(which, "Strain"))
+    if attr is None:
+        return False
+    me.color_attributes.active_color = attr
+    me.update()
+    show_color_attribute(context)
+    return True

@@ -240,3 +240,144 @@ def uv_layer_problem(me: bpy.types.Mesh, name: str) -> str:
 def topology_signature(me: bpy.types.Mesh) -> tuple:
     """Counts that change when the mesh is edited (to notice edits during a background fit)."""
     return (len(me.vertices), len(me.edges), len(me.loops), len(me.polygons))
+
+
+# --- several patches, per-corner UVs, transactional write-back ---------------------------------
+
+def read_triangle_loops(me: bpy.types.Mesh) -> np.ndarray:
+    """#T by 3 loop (corner) index of each loop-triangle corner (after calc_loop_triangles)."""
+    n = len(me.loop_triangles)
+    loops = np.empty(3 * n, dtype=np.int64)
+    me.loop_triangles.foreach_get("loops", loops)
+    return loops.reshape(n, 3)
+
+
+def polygon_patch_labels(me: bpy.types.Mesh) -> np.ndarray:
+    """#polygons patch label: polygons joined across edges not marked as seams and vertices no
+    seam touches (loose parts apart). See patches.polygon_patches."""
+    from . import patches
+
+    npoly, nloop = len(me.polygons), len(me.loops)
+    start = np.empty(npoly, dtype=np.int64)
+    total = np.empty(npoly, dtype=np.int64)
+    me.polygons.foreach_get("loop_start", start)
+    me.polygons.foreach_get("loop_total", total)
+    # The polygons' loop ranges [start, start + total) partition the loops: in order of their
+    # starts they are consecutive, so the polygon of each loop is a repeat.
+    order = np.argsort(start, kind="stable")
+    loop_poly = np.repeat(order, total[order])
+    if len(loop_poly) != nloop:
+        raise ValueError(f"{me.name}: polygon loop ranges do not cover the loops (run Mesh > Clean Up)")
+    loop_edge = np.empty(nloop, dtype=np.int64)
+    me.loops.foreach_get("edge_index", loop_edge)
+    seam = np.empty(len(me.edges), dtype=bool)
+    me.edges.foreach_get("use_seam", seam)
+    edge_vertices = np.empty(2 * len(me.edges), dtype=np.int64)
+    me.edges.foreach_get("vertices", edge_vertices)
+    return patches.polygon_patches(npoly, loop_poly, loop_edge, seam, loop_vertex_indices(me),
+                                   edge_vertices)
+
+
+def mark_seams(me: bpy.types.Mesh, vertex_pairs) -> None:
+    """Marks as seams the edges between the given vertex pairs (a list of (k, 2) arrays)."""
+    pairs = np.vstack([np.asarray(p, dtype=np.int64).reshape(-1, 2) for p in vertex_pairs])
+    ev = np.empty(2 * len(me.edges), dtype=np.int64)
+    me.edges.foreach_get("vertices", ev)
+    ev = np.sort(ev.reshape(-1, 2), axis=1)
+    pairs = np.sort(pairs, axis=1)
+    n = max(len(me.vertices), 1)
+    me.edges.foreach_set("use_seam", np.isin(ev[:, 0] * n + ev[:, 1], pairs[:, 0] * n + pairs[:, 1]))
+
+
+def polygon_materials(me: bpy.types.Mesh) -> np.ndarray:
+    idx = np.empty(len(me.polygons), dtype=np.int64)
+    me.polygons.foreach_get("material_index", idx)
+    return idx
+
+
+def write_uv_per_loop(me: bpy.types.Mesh, name: str, uv: np.ndarray, make_active: bool = True):
+    """Writes #loops by 2 UVs into UV map `name` (created or overwritten)."""
+    uv = np.asarray(uv, dtype=np.float32)
+    if uv.shape != (len(me.loops), 2):
+        raise ValueError(f"UV must be ({len(me.loops)}, 2), got {uv.shape}")
+    layer = me.uv_layers.get(name) or me.uv_layers.new(name=name)
+    if layer is None:
+        raise RuntimeError("The mesh already has the maximum number of UV maps: delete one.")
+    layer.data.foreach_set("uv", uv.reshape(-1))
+    if make_active:
+        me.uv_layers.active = layer
+    return layer
+
+
+def read_uv_per_loop(me: bpy.types.Mesh, name: str) -> np.ndarray:
+    layer = me.uv_layers[name]
+    uv = np.empty(2 * len(me.loops), dtype=np.float32)
+    layer.data.foreach_get("uv", uv)
+    return uv.reshape(-1, 2)
+
+
+class MeshState:
+    """What a write-back may touch, saved so that a failure half-way restores it exactly:
+    positions, the named UV maps and attributes (or their absence), the active UV map and
+    colour attribute, and the named ID properties."""
+
+    def __init__(self, me: bpy.types.Mesh, uv_names=(), attribute_names=(), id_props=()):
+        self.co = np.empty(3 * len(me.vertices), dtype=np.float32)
+        me.vertices.foreach_get("co", self.co)
+        self.uv = {n: (read_uv_per_loop(me, n) if n in me.uv_layers else None) for n in uv_names}
+        self.attributes = {}
+        for n in attribute_names:
+            a = me.attributes.get(n)
+            if a is None:
+                self.attributes[n] = None
+            else:
+                key = "color" if a.data_type in {'FLOAT_COLOR', 'BYTE_COLOR'} else "value"
+                width = 4 if key == "color" else 1
+                values = np.empty(width * len(a.data), dtype=np.float32)
+                a.data.foreach_get(key, values)
+                self.attributes[n] = (a.domain, a.data_type, key, values)
+        self.active_uv = me.uv_layers.active.name if me.uv_layers.active else None
+        active = me.color_attributes.active_color
+        self.active_color = active.name if active is not None else None
+        self.id_props = {n: (me[n] if n in me else None) for n in id_props}
+
+    def restore(self, me: bpy.types.Mesh) -> None:
+        me.vertices.foreach_set("co", self.co)
+        for n, uv in self.uv.items():
+            layer = me.uv_layers.get(n)
+            if uv is None and layer is not None:
+                me.uv_layers.remove(layer)
+            elif uv is not None:
+                (layer or me.uv_layers.new(name=n)).data.foreach_set("uv", uv.reshape(-1))
+        for n, saved in self.attributes.items():
+            a = me.attributes.get(n)
+            if a is not None and (saved is None or (a.domain, a.data_type) != saved[:2]):
+                me.attributes.remove(a)
+                a = None
+            if saved is not None:
+                domain, dtype, key, values = saved
+                a = a or me.attributes.new(n, dtype, domain)
+                a.data.foreach_set(key, values)
+        if self.active_uv is not None and self.active_uv in me.uv_layers:
+            me.uv_layers.active = me.uv_layers[self.active_uv]
+        if self.active_color is not None and self.active_color in me.color_attributes:
+            me.color_attributes.active_color = me.color_attributes[self.active_color]
+        for n, value in self.id_props.items():
+            if value is None:
+                me.pop(n, None)
+            else:
+                me[n] = value
+        me.update()
+
+
+def pattern_mesh(name: str, pieces) -> tuple:
+    """A flat mesh in the XY plane from pieces [(points #n by 2, F #m by 3)], one island per
+    piece. Returns (mesh, vertex offset of each piece)."""
+    points = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p, _ in pieces]
+    offsets = np.cumsum([0] + [len(p) for p in points])
+    V = np.zeros((offsets[-1], 3))
+    if len(points):
+        V[:, :2] = np.vstack(points)
+    F = np.vstack([np.asarray(f, dtype=np.int64).reshape(-1, 3) + o
+                   for (_, f), o in zip(pieces, offsets[:-1])]) if pieces else np.empty((0, 3))
+    return mesh_from_arrays(name, V, F), offsets

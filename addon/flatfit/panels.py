@@ -12,7 +12,9 @@ class FlatfitPanelMixin:
 
 
 class VIEW3D_PT_flatfit_main(FlatfitPanelMixin, bpy.types.Panel):
-    bl_label = "Flatfit"
+    """Patch section: the active object, its counts and patches, Check Patch and its verdict."""
+
+    bl_label = "Patch"
     bl_idname = "VIEW3D_PT_flatfit_main"
 
     def draw(self, context):
@@ -34,15 +36,88 @@ class VIEW3D_PT_flatfit_main(FlatfitPanelMixin, bpy.types.Panel):
             col.label(text=f"{len(me.vertices)} vertices, {len(me.polygons)} faces")
             if obj.mode == 'EDIT':
                 col.label(text="(counts as of entering Edit mode)")
+            modifiers = [m.name for m in obj.modifiers if m.show_viewport]
+            if modifiers:
+                col.label(text=f"{len(modifiers)} modifiers: fitted as shown with Keep Original",
+                          icon='MODIFIER')
 
-        layout.prop(settings, "max_strain")
+        layout.operator("mesh.flatfit_check", icon='CHECKMARK')
+        _draw_verdict(context, layout, settings.last_check, obj)
+
+
+class VIEW3D_PT_flatfit_fit(FlatfitPanelMixin, bpy.types.Panel):
+    """Fit section: material / strain limit, perturbations, seed, method, output options."""
+
+    bl_label = "Fit"
+    bl_idname = "VIEW3D_PT_flatfit_fit"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        settings = context.scene.flatfit
+        layout.prop(settings, "material")
+        row = layout.row()
+        row.enabled = settings.material == 'CUSTOM'
+        row.prop(settings, "max_strain")
+        layout.prop(settings, "perturbations")
+        layout.prop(settings, "seed")
+        layout.prop(settings, "method")
+        col = layout.column(heading="Output")
+        col.prop(settings, "keep_original")
+        col.prop(settings, "create_pattern")
+        layout.prop(settings, "uv_mode")
+        layout.prop(settings, "piece_spacing")
         col = layout.column(align=True)
-        col.operator("mesh.flatfit_check", icon='CHECKMARK')
+        col.use_property_split = False
         col.operator("mesh.flatfit_fl_mesh", icon='MOD_UVPROJECT')
         col.operator("mesh.flatfit_fit", icon='MOD_SHRINKWRAP')
 
-        _draw_verdict(context, layout, settings.last_check, obj)
-        _draw_fit_result(context, layout, settings.last_fit, obj)
+
+class VIEW3D_PT_flatfit_results(FlatfitPanelMixin, bpy.types.Panel):
+    """Results section: figures of the last fit and the strain / fit-error switch."""
+
+    bl_label = "Results"
+    bl_idname = "VIEW3D_PT_flatfit_results"
+
+    def draw(self, context):
+        layout = self.layout
+        settings = context.scene.flatfit
+        fit = settings.last_fit
+        if not fit.done:
+            layout.label(text="No fit yet")
+            return
+        _draw_fit_result(context, layout, fit, context.active_object)
+        layout.row().prop(settings, "display", expand=True)
+
+
+class VIEW3D_PT_flatfit_pattern(FlatfitPanelMixin, bpy.types.Panel):
+    """Pattern section: create the pattern object; export it once it exists."""
+
+    bl_label = "Pattern"
+    bl_idname = "VIEW3D_PT_flatfit_pattern"
+
+    def draw(self, context):
+        layout = self.layout
+        obj = context.active_object
+        fitted = obj is not None and obj.type == 'MESH' and "Pattern" in obj.data.uv_layers
+        col = layout.column()
+        col.enabled = fitted
+        col.operator("mesh.flatfit_pattern_object", icon='UV')
+        col.operator("mesh.flatfit_export_pattern", icon='EXPORT')  # SVG / DXF / PDF (export.py)
+        if not fitted:
+            layout.label(text="Fit the mesh first", icon='INFO')
+            return
+        pattern = _pattern_object_of(obj)
+        if pattern is not None:
+            layout.label(text=f"{pattern.name}: {len(pattern.vertex_groups)} pieces",
+                         icon='OUTLINER_OB_MESH')
+
+
+def _pattern_object_of(obj):
+    if obj.get("flatfit_pattern_of") is not None:
+        return obj
+    return next((o for o in bpy.data.objects if o.get("flatfit_pattern_of") == obj.name), None)
 
 
 def _draw_verdict(context, layout, verdict, obj):
@@ -51,7 +126,8 @@ def _draw_verdict(context, layout, verdict, obj):
         return
     box = layout.box()
     if verdict.valid:
-        box.label(text="Valid patch", icon='CHECKMARK')
+        box.label(text="Valid patch" if verdict.num_patches <= 1
+                  else f"{verdict.num_patches} valid patches", icon='CHECKMARK')
         grid = box.grid_flow(columns=2, even_columns=True, align=True)
         grid.label(text="Triangles")
         grid.label(text=str(verdict.num_faces))
@@ -76,12 +152,12 @@ def _draw_verdict(context, layout, verdict, obj):
 
 
 def _draw_fit_result(context, layout, fit, obj):
-    if not fit.done or obj is None or fit.object_name != obj.name:
-        return
     box = layout.box()
     title = "Fit Flattenable" if fit.method == "direct" else "Make Flattenable"
     over = fit.max_strain > fit.strain_limit + 1e-6 and fit.method == "direct"
     box.label(text=f"Result: {title}", icon='ERROR' if over else 'CHECKMARK')
+    box.label(text=fit.object_name + (f" ({fit.num_patches} patches)" if fit.num_patches > 1 else ""),
+              icon='OUTLINER_OB_MESH')
     grid = box.grid_flow(columns=2, even_columns=True, align=True)
     grid.label(text="Max strain")
     row = grid.row()
@@ -89,23 +165,44 @@ def _draw_fit_result(context, layout, fit, obj):
     row.label(text=f"{100 * fit.max_strain:.3g} % (limit {100 * fit.strain_limit:.3g} %)")
     grid.label(text="Mean strain")
     grid.label(text=f"{100 * fit.mean_strain:.3g} %")
-    grid.label(text="Shape error / diagonal")
-    grid.label(text=f"{fit.shape_error_over_diagonal:.3g}")
     units = context.scene.unit_settings
+    grid.label(text="Shape error E")
+    grid.label(text=_length(units, fit.shape_error))
+    grid.label(text="E / diagonal")
+    grid.label(text=f"{fit.shape_error_over_diagonal:.3g}")
     grid.label(text="Max distance")
-    grid.label(text=bpy.utils.units.to_string(
-        units.system, 'LENGTH', fit.max_distance * units.scale_length))
+    grid.label(text=_length(units, fit.max_distance))
     grid.label(text="Time")
     grid.label(text=f"{fit.seconds:.2f} s")
     grid.label(text="Triangles")
     grid.label(text=str(fit.num_faces))
-    box.label(text='UV map "Pattern", colours "Strain" / "Fit Error"', icon='INFO')
+    if fit.notes:
+        _wrapped_label(box, fit.notes, context)
+
+
+_LENGTH_UNITS = {  # Scene.unit_settings.length_unit -> (metres, suffix)
+    'KILOMETERS': (1e3, "km"), 'METERS': (1.0, "m"), 'CENTIMETERS': (1e-2, "cm"),
+    'MILLIMETERS': (1e-3, "mm"), 'MICROMETERS': (1e-6, "µm"), 'MILES': (1609.344, "mi"),
+    'FEET': (0.3048, "'"), 'INCHES': (0.0254, '"'), 'THOU': (2.54e-5, "thou"),
+}
+
+
+def _length(units, value):
+    """A length in Blender units as the scene shows lengths: times the unit scale, in the
+    scene's length unit (adaptive: Blender's own choice)."""
+    if units.system == 'NONE':
+        return f"{value * units.scale_length:.4g}"
+    metres = value * units.scale_length
+    if units.length_unit in _LENGTH_UNITS:
+        factor, suffix = _LENGTH_UNITS[units.length_unit]
+        return f"{metres / factor:.4g} {suffix}"
+    return bpy.utils.units.to_string(units.system, 'LENGTH', metres, precision=4, split_unit=False)
 
 
 class VIEW3D_PT_flatfit_advanced(FlatfitPanelMixin, bpy.types.Panel):
     bl_label = "Advanced"
     bl_idname = "VIEW3D_PT_flatfit_advanced"
-    bl_parent_id = "VIEW3D_PT_flatfit_main"
+    bl_parent_id = "VIEW3D_PT_flatfit_fit"
     bl_options = {'DEFAULT_CLOSED'}
 
     def draw(self, context):
@@ -113,8 +210,7 @@ class VIEW3D_PT_flatfit_advanced(FlatfitPanelMixin, bpy.types.Panel):
         layout.use_property_split = True
         layout.use_property_decorate = False
         settings = context.scene.flatfit
-        for name in ("fit_tolerance", "w1", "w2", "bending", "perturbations", "seed",
-                     "perturb_magnitude", "anchors"):
+        for name in ("fit_tolerance", "w1", "w2", "bending", "perturb_magnitude", "anchors"):
             layout.prop(settings, name)
 
 
@@ -129,4 +225,5 @@ def _wrapped_label(layout, text, context, width_chars=None):
         col.label(text=line)
 
 
-classes = (VIEW3D_PT_flatfit_main, VIEW3D_PT_flatfit_advanced)
+classes = (VIEW3D_PT_flatfit_main, VIEW3D_PT_flatfit_fit, VIEW3D_PT_flatfit_advanced,
+           VIEW3D_PT_flatfit_results, VIEW3D_PT_flatfit_pattern)

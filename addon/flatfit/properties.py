@@ -1,7 +1,33 @@
 """Settings of the flatfit add-on, stored per scene at ``Scene.flatfit``."""
 
 import bpy
-from bpy.props import BoolProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+from bpy.props import (BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty,
+                       StringProperty)
+
+# Material presets: strain limit in percent (ARCHITECTURE.md: 1 % leather, 5 % cotton, 10 % neoprene).
+MATERIAL_STRAIN = {'LEATHER': 1.0, 'COTTON': 5.0, 'NEOPRENE': 10.0}
+MATERIAL_ITEMS = [
+    ('LEATHER', "Leather (1 %)", "Barely stretches: strain limit 1 %"),
+    ('COTTON', "Cotton (5 %)", "Woven cotton: strain limit 5 %"),
+    ('NEOPRENE', "Neoprene (10 %)", "Stretchy foam rubber: strain limit 10 %"),
+    ('CUSTOM', "Custom", "Enter the strain limit yourself"),
+]
+
+
+def _material_changed(self, context):
+    if self.material in MATERIAL_STRAIN and abs(self.max_strain - MATERIAL_STRAIN[self.material]) > 1e-6:
+        self.max_strain = MATERIAL_STRAIN[self.material]
+
+
+def _max_strain_changed(self, context):
+    match = next((k for k, v in MATERIAL_STRAIN.items() if abs(self.max_strain - v) <= 1e-6), 'CUSTOM')
+    if self.material != match:
+        self.material = match
+
+
+def _display_changed(self, context):
+    from . import display
+    display.show_result_layer(context, self.display)
 
 
 class FLATFIT_PG_check_result(bpy.types.PropertyGroup):
@@ -18,6 +44,8 @@ class FLATFIT_PG_check_result(bpy.types.PropertyGroup):
     num_edges: IntProperty(name="Edges", description="Edges of the triangulated patch", min=0)
     num_boundary_vertices: IntProperty(
         name="Boundary Vertices", description="Vertices on the boundary loop", min=0)
+    num_patches: IntProperty(
+        name="Patches", description="Patches found (split along seams and loose parts)", min=0)
     num_offending_vertices: IntProperty(
         name="Offending Vertices", description="Vertices selected to show the problem", min=0)
     num_offending_faces: IntProperty(
@@ -67,6 +95,13 @@ class FLATFIT_PG_fit_result(bpy.types.PropertyGroup):
                            min=0.0)
     num_vertices: IntProperty(name="Vertices", description="Vertices of the fitted patch", min=0)
     num_faces: IntProperty(name="Triangles", description="Triangles of the fitted patch", min=0)
+    num_patches: IntProperty(name="Patches", description="Patches (pieces) fitted separately", min=0)
+    shape_error: FloatProperty(
+        name="Shape Error (E)",
+        description="Area-weighted mean distance of the result to the input (paper Eq. 2)",
+        subtype='DISTANCE', unit='LENGTH', min=0.0)
+    source_name: StringProperty(name="Source", description="Object the fit read (Keep Original: the original)")
+    notes: StringProperty(name="Notes", description="What the write-back kept or dropped")
 
     def clear(self):
         for key in self.bl_rna.properties.keys():
@@ -82,7 +117,47 @@ class FLATFIT_PG_settings(bpy.types.PropertyGroup):
         description=("Largest stretch or compression allowed on any edge between the 3D result and "
                      "the flat pattern (1 % leather, 5 % cotton, 10 % neoprene)"),
         subtype='PERCENTAGE', default=5.0, min=0.1, max=30.0, soft_min=0.5, soft_max=15.0,
-        precision=1, step=10)
+        precision=1, step=10, update=_max_strain_changed)
+    material: EnumProperty(
+        name="Material", items=MATERIAL_ITEMS, default='COTTON', update=_material_changed,
+        description="Sets Max Strain to what the material allows (Custom: your own value)")
+    method: EnumProperty(
+        name="Method",
+        items=[('AUTO', "Auto", "Multiscale for dense patches (a few thousand faces and more), "
+                "else Direct"),
+               ('DIRECT', "Direct", "Fit every vertex directly (paper Sec. 2); patches up to a "
+                "few thousand faces"),
+               ('MULTISCALE', "Multiscale", "Coarse-to-fine: fit a coarse version, then refine "
+                "(paper Sec. 3); for dense patches")],
+        default='AUTO', description="How Fit Flattenable works on the patch")
+    keep_original: BoolProperty(
+        name="Keep Original",
+        description=("Write the result into a new object beside the original instead of changing "
+                     "the original. Objects with modifiers or shape keys are fitted as they "
+                     "look (evaluated mesh) this way"),
+        default=False)
+    uv_mode: EnumProperty(
+        name="UV Map",
+        items=[('TRUE_SCALE', "True Scale", "UV map \"Pattern\" in scene lengths (1 UV unit = 1 "
+                "unit of length): for cutting"),
+               ('NORMALISED', "Normalised", "UV map \"Pattern\" scaled uniformly into the 0-1 "
+                "square: for texturing")],
+        default='TRUE_SCALE', description="Scale of the UV map \"Pattern\"")
+    piece_spacing: FloatProperty(
+        name="Piece Spacing",
+        description=("Gap between pattern pieces in the layout (0 = automatic: 5 % of the "
+                     "largest piece)"),
+        subtype='DISTANCE', unit='LENGTH', default=0.0, min=0.0, soft_max=1.0)
+    create_pattern: BoolProperty(
+        name="Create Pattern Object",
+        description="After fitting, also create the flat pattern object beside the model",
+        default=False)
+    display: EnumProperty(
+        name="Show",
+        items=[('STRAIN', "Strain", "Colour the result by strain (blue 0, red at the limit)"),
+               ('FIT_ERROR', "Fit Error", "Colour the result by its distance to the input")],
+        default='STRAIN', update=_display_changed,
+        description="Which result the viewport colours show")
     fit_tolerance: FloatProperty(
         name="Fitting Tolerance",
         description=("Strain the isometric fitting stage allows before the relaxation brings every "

@@ -11,6 +11,7 @@
 #include "flatfit/mesh.h"
 #include "flatfit/mesh_io.h"
 #include "flatfit/metrics.h"
+#include "flatfit/pattern_export.h"
 #include "flatfit/pipeline.h"
 
 namespace {
@@ -125,7 +126,8 @@ int runFit(const FitArgs& a) {
          << "max strain " << m.maxStrain << ", E/diagonal " << m.shape.meanOverDiagonal << "\n"
          << "v: fitted mesh M, vt: flat pattern D at true scale (one per vertex)";
   writeResultObj(a.output, r.V, r.U, r.F, header.str());
-  if (!a.svg.empty()) writePatternSvg(a.svg, r.U, r.F, P.topology.boundaryLoop);
+  // The multiscale result has its own connectivity: its outline comes from its own topology.
+  if (!a.svg.empty()) writePatternSvg(a.svg, r.U, r.F, buildTopology(static_cast<int>(r.V.rows()), r.F).boundaryLoop);
 
   json report = {
       {"input", a.input},
@@ -155,6 +157,56 @@ int runFit(const FitArgs& a) {
   return 0;
 }
 
+struct ExportArgs {
+  std::string input, svg, dxf, pdf, unit = "mm", grain = "principal", tile = "none", name;
+  double unitScale = 1.0, seamAllowance = -1, overlap = -1, gap = -1, sheetWidth = 0;
+  bool strainColours = false, noTestRectangle = false, noSeamLine = false;
+};
+
+int runExport(const ExportArgs& a) {
+  if (a.svg.empty() && a.dxf.empty() && a.pdf.empty())
+    throw std::invalid_argument("nothing to write: give --svg, --dxf and/or --pdf");
+  const MeshData result = readMesh(a.input);
+  if (!result.hasTexcoords())
+    throw std::runtime_error("'" + a.input +
+                             "' has no pattern: a result needs one 'vt u v' line per 'v' line and "
+                             "faces written as 'f a/a b/b c/c'");
+  ExportOptions o;
+  o.unit = parseLengthUnit(a.unit);
+  const double mmPerUnit = millimetresPer(o.unit);  // lengths given on the command line are in --unit
+  o.pieces.unitScale = a.unitScale;
+  if (a.seamAllowance >= 0) o.pieces.seamAllowance = a.seamAllowance * mmPerUnit;
+  if (a.overlap >= 0) o.overlap = a.overlap * mmPerUnit;
+  if (a.gap >= 0) o.pieces.gap = a.gap * mmPerUnit;
+  o.pieces.sheetWidth = a.sheetWidth * mmPerUnit;
+  if (a.grain != "principal") {
+    o.pieces.principalGrain = false;
+    try {
+      o.pieces.grainAngle = std::stod(a.grain);
+    } catch (const std::exception&) {
+      throw std::invalid_argument("--grain takes 'principal' or an angle in degrees, not '" + a.grain + "'");
+    }
+  }
+  std::string stem = a.input.substr(a.input.find_last_of('/') + 1);
+  stem = stem.substr(0, stem.find_last_of('.'));
+  o.pieces.namePrefix = a.name.empty() ? stem : a.name;
+  o.strainColours = a.strainColours;
+  o.pieces.testRectangle = !a.noTestRectangle;
+  o.seamLine = !a.noSeamLine;
+  o.tile = parseTilePaper(a.tile);
+  const ExportResult r = exportPattern(result.U, result.F, result.V, o, a.svg, a.dxf, a.pdf);
+  const double u = mmPerUnit;
+  std::printf("%s: %d piece(s) on a %.2f x %.2f %s sheet, seam allowance %.4g %s\n", a.input.c_str(),
+              static_cast<int>(r.layout.pieces.size()), r.layout.sheetWidth / u, r.layout.sheetHeight / u,
+              a.unit.c_str(), r.layout.seamAllowance / u, a.unit.c_str());
+  for (const auto& p : r.layout.pieces)
+    std::printf("  %-16s seam line %.2f %s, area %.6g %s^2, grain %.1f deg\n", p.name.c_str(),
+                p.seamLength / u, a.unit.c_str(), p.area / (u * u), a.unit.c_str(), p.grainAngle);
+  for (const auto& path : r.written) std::printf("  wrote %s\n", path.c_str());
+  if (r.pdfPages > 0) std::printf("  pdf: %d page(s) of %.1f x %.1f pt\n", r.pdfPages, r.pageWidth, r.pageHeight);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -174,8 +226,14 @@ int main(int argc, char** argv) {
   auto* fitCmd = app.add_subcommand("fit", "fit a strain-controlled flattenable mesh and its pattern");
   fitCmd->add_option("input", fa.input, "the patch P (.obj .ply .off .stl)")->required();
   fitCmd->add_option("-o,--output", fa.output, "result OBJ: v = M, vt = pattern D, f a/a b/b c/c")->required();
-  fitCmd->add_option("--method", fa.options.method, "fl (flattenable mesh only) or direct")
-      ->check(CLI::IsMember({"fl", "direct"}))
+  fitCmd->add_option("--method", fa.options.method,
+                     "fl (flattenable mesh only), direct, multiscale (coarse-to-fine, dense patches) "
+                     "or auto (multiscale above --multiscale-above faces, else direct)")
+      ->check(CLI::IsMember({"fl", "direct", "multiscale", "auto"}))
+      ->capture_default_str();
+  fitCmd->add_option("--multiscale-above", fa.options.multiscaleAboveFaces,
+                     "method auto: use multiscale for patches with more faces than this")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   fitCmd->add_option("--max-strain", fa.options.maxStrain, "strain limit on every edge (0.05 = 5 %)")
       ->check(CLI::Range(1e-4, 0.5))
@@ -203,11 +261,40 @@ int main(int argc, char** argv) {
   fitCmd->add_option("--threads", fa.options.threads, "worker threads (0 = all cores)")->capture_default_str();
   fitCmd->add_flag("-q,--quiet", fa.quiet, "no progress lines on stderr");
 
+  ExportArgs ea;
+  auto* exportCmd = app.add_subcommand("export", "write a result's pattern for cutting: SVG, DXF (R12), PDF at 1:1");
+  exportCmd->add_option("input", ea.input, "a result OBJ (vt = pattern D at true scale)")->required();
+  exportCmd->add_option("--svg", ea.svg, "write an SVG (width/height in --unit, one <g> per piece)");
+  exportCmd->add_option("--dxf", ea.dxf, "write an ASCII R12 DXF (one layer per piece)");
+  exportCmd->add_option("--pdf", ea.pdf, "write a PDF (one page at 1:1, or tiles with --tile)");
+  exportCmd->add_option("--unit", ea.unit, "unit of the files and of the lengths below: mm or in")
+      ->check(CLI::IsMember({"mm", "in"}))
+      ->capture_default_str();
+  exportCmd->add_option("--unit-scale", ea.unitScale, "metres per pattern unit of the OBJ (1: the OBJ is in metres)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  exportCmd->add_option("--seam-allowance", ea.seamAllowance, "cut line offset from the seam line, in --unit (default 10 mm; 0: none)")
+      ->check(CLI::NonNegativeNumber);
+  exportCmd->add_option("--grain", ea.grain, "grain line: principal (the piece's long axis) or an angle in degrees from the u axis")
+      ->capture_default_str();
+  exportCmd->add_flag("--strain-colours", ea.strainColours, "fill the triangles by strain (SVG, PDF)");
+  exportCmd->add_flag("--no-test-rectangle", ea.noTestRectangle, "leave out the 10 cm x 5 cm scale check");
+  exportCmd->add_flag("--no-seam-line", ea.noSeamLine, "draw only the cut line");
+  exportCmd->add_option("--tile", ea.tile, "PDF paper: none (one page), a4 or letter (tiles)")
+      ->check(CLI::IsMember({"none", "a4", "letter"}))
+      ->capture_default_str();
+  exportCmd->add_option("--overlap", ea.overlap, "overlap of PDF tiles, in --unit (default 10 mm)")->check(CLI::NonNegativeNumber);
+  exportCmd->add_option("--gap", ea.gap, "space between pieces on the sheet, in --unit (default 10 mm)")->check(CLI::NonNegativeNumber);
+  exportCmd->add_option("--sheet-width", ea.sheetWidth, "width to place the pieces in, in --unit (0: about square)")
+      ->check(CLI::NonNegativeNumber);
+  exportCmd->add_option("--name", ea.name, "piece name (several pieces: NAME_1, NAME_2, ...; default: the file's name)");
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (*check) return runCheck(checkPath);
     if (*metrics) return runMetrics(metricsPatch, metricsResult);
     if (*fitCmd) return runFit(fa);
+    if (*exportCmd) return runExport(ea);
   } catch (const FitError& e) {
     std::cerr << "flatfit: fit failed: " << e.what() << "\n";
     return kExitInvalid;

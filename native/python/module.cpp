@@ -7,9 +7,11 @@ namespace py = pybind11;
 
 void bind_mesh(py::module_& m);
 void bind_fit(py::module_& m);
+void bind_export(py::module_& m);
 
 PYBIND11_MODULE(_flatfit_native, m) {
   m.doc() = "flatfit native core (private: use the flatfit package)";
   bind_mesh(m);
   bind_fit(m);
+  bind_export(m);
 }

@@ -40,13 +40,101 @@ double maxEdgeStrain(const MatrixX3d& X, const MatrixX2i& edges, const Eigen::Ve
   return m;
 }
 
+// A = G M^-1 G^T has one row and column per edge; A_ef != 0 where e and f share a vertex:
+//     A_ee = (w_i + w_j) |g_e|^2,   A_ef = s_e(v) s_f(v) w_v g_e . g_f   (v shared),
+// with g_e = 2 (x_i - x_j) / t_e and s_e(v) = +1 at e's first vertex, -1 at its second. It is
+// assembled straight from the edge pairs (no sparse-sparse products).
 struct FastProjection::Impl {
   int numVertices;
   MatrixX2i edges;
   Eigen::VectorXd rest;
-  Eigen::VectorXd inverseMass;  // per coordinate (3 #V)
+  Eigen::VectorXd inverseMass;  // w_v per vertex
+  struct Pair {
+    int e, f;
+    double sign;  // s_e(v) s_f(v) w_v
+  };
+  std::vector<Pair> pairs;  // edge pairs sharing a vertex, e > f
+  // All edges constrained: the pattern of A never changes, so its slots are found once.
+  Eigen::SparseMatrix<double> A;
+  std::vector<int> diagonalSlot, pairSlot;
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
   bool analysed = false;
+
+  void buildPairs() {
+    std::vector<std::vector<std::pair<int, double>>> incident(numVertices);  // (edge, s_e(v))
+    for (int e = 0; e < edges.rows(); ++e) {
+      incident[edges(e, 0)].push_back({e, 1.0});
+      incident[edges(e, 1)].push_back({e, -1.0});
+    }
+    for (int v = 0; v < numVertices; ++v)
+      for (const auto& [e, se] : incident[v])
+        for (const auto& [f, sf] : incident[v])
+          if (e > f) pairs.push_back({e, f, se * sf * inverseMass[v]});
+  }
+
+  double diagonal(const Eigen::MatrixX3d& g, int e) const {
+    return (inverseMass[edges(e, 0)] + inverseMass[edges(e, 1)]) * g.row(e).squaredNorm();
+  }
+
+  // lambda = A^-1 C over all edges; the factorisation reuses the pattern analysed once.
+  Eigen::VectorXd solveAll(const Eigen::MatrixX3d& g, const Eigen::VectorXd& C) {
+    const int ne = static_cast<int>(edges.rows());
+    if (!analysed) {
+      std::vector<Eigen::Triplet<double>> t;
+      for (int e = 0; e < ne; ++e) t.emplace_back(e, e, 1.0);
+      for (const Pair& p : pairs) t.emplace_back(p.e, p.f, 1.0);
+      A.resize(ne, ne);
+      A.setFromTriplets(t.begin(), t.end());
+      A.makeCompressed();
+      auto slot = [&](int row, int col) {
+        const int* inner = A.innerIndexPtr();
+        return static_cast<int>(std::lower_bound(inner + A.outerIndexPtr()[col],
+                                                 inner + A.outerIndexPtr()[col + 1], row) - inner);
+      };
+      diagonalSlot.resize(ne);
+      for (int e = 0; e < ne; ++e) diagonalSlot[e] = slot(e, e);
+      pairSlot.resize(pairs.size());
+      for (std::size_t k = 0; k < pairs.size(); ++k) pairSlot[k] = slot(pairs[k].e, pairs[k].f);
+      solver.analyzePattern(A);
+      analysed = true;
+    }
+    double* value = A.valuePtr();
+    for (int e = 0; e < ne; ++e) value[diagonalSlot[e]] = diagonal(g, e);
+    for (std::size_t k = 0; k < pairs.size(); ++k)
+      value[pairSlot[k]] = pairs[k].sign * g.row(pairs[k].e).dot(g.row(pairs[k].f));
+    solver.factorize(A);
+    if (solver.info() != Eigen::Success)
+      throw std::runtime_error("fast projection: the constraint system is singular (degenerate mesh)");
+    return solver.solve(C);
+  }
+
+  // lambda = A_SS^-1 C_S over the active edges S (column[e] >= 0), zero elsewhere. S changes
+  // from one iteration to the next, so its (small) system is analysed each time.
+  Eigen::VectorXd solveActive(const Eigen::MatrixX3d& g, const Eigen::VectorXd& C,
+                              const std::vector<int>& column, int na) {
+    const int ne = static_cast<int>(edges.rows());
+    Eigen::VectorXd lambda = Eigen::VectorXd::Zero(ne);
+    if (na == 0) return lambda;
+    std::vector<Eigen::Triplet<double>> t;
+    Eigen::VectorXd CS(na);
+    for (int e = 0; e < ne; ++e)
+      if (column[e] >= 0) {
+        t.emplace_back(column[e], column[e], diagonal(g, e));
+        CS[column[e]] = C[e];
+      }
+    for (const Pair& p : pairs)
+      if (column[p.e] >= 0 && column[p.f] >= 0)
+        t.emplace_back(column[p.e], column[p.f], p.sign * g.row(p.e).dot(g.row(p.f)));
+    Eigen::SparseMatrix<double> AS(na, na);
+    AS.setFromTriplets(t.begin(), t.end());
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> s(AS);
+    if (s.info() != Eigen::Success)
+      throw std::runtime_error("fast projection: the constraint system is singular (degenerate mesh)");
+    const Eigen::VectorXd lambdaS = s.solve(CS);
+    for (int e = 0; e < ne; ++e)
+      if (column[e] >= 0) lambda[e] = lambdaS[column[e]];
+    return lambda;
+  }
 };
 
 FastProjection::FastProjection(int numVertices, MatrixX2i edges, Eigen::VectorXd restLengths,
@@ -55,7 +143,6 @@ FastProjection::FastProjection(int numVertices, MatrixX2i edges, Eigen::VectorXd
   if (inverseMass.size() == 0) inverseMass = Eigen::VectorXd::Ones(numVertices);
   if (inverseMass.size() != numVertices || !(inverseMass.minCoeff() > 0))
     throw std::invalid_argument("fast projection: one positive inverse mass per vertex is needed");
-  impl_->inverseMass = inverseMass.replicate(1, 3).transpose().reshaped();
   if (restLengths.size() != edges.rows())
     throw std::invalid_argument("fast projection: one rest length per edge is needed");
   if (restLengths.size() > 0 && !(restLengths.minCoeff() > 0))
@@ -63,46 +150,61 @@ FastProjection::FastProjection(int numVertices, MatrixX2i edges, Eigen::VectorXd
   impl_->numVertices = numVertices;
   impl_->edges = std::move(edges);
   impl_->rest = std::move(restLengths);
+  impl_->inverseMass = std::move(inverseMass);
+  impl_->buildPairs();
 }
 
 FastProjection::~FastProjection() = default;
 
-FastProjection::Outcome FastProjection::project(MatrixX3d& X, double tolerance, int maxIterations) {
+FastProjection::Outcome FastProjection::project(MatrixX3d& X, double tolerance, int maxIterations,
+                                                double freeFraction) {
   Impl& d = *impl_;
+  const MatrixX2i& E = d.edges;
+  const int ne = static_cast<int>(E.rows());
   Outcome out;
-  out.maxStrain = maxEdgeStrain(X, d.edges, d.rest);
-  // Targets inside the band: edges within it keep their current length (C_e = 0), edges outside
-  // are pulled to the nearest band end, a little inside so one iteration usually suffices.
+  out.maxStrain = maxEdgeStrain(X, E, d.rest);
+  // Targets inside the band: constrained edges within it keep their current length (C_e = 0),
+  // edges outside are pulled to the nearest band end, a little inside so one iteration usually
+  // suffices. Edges whose strain is below freeFraction * tolerance are not constrained at all.
   const double inner = 0.9 * tolerance;
-  Eigen::VectorXd target(d.rest.size());
+  const bool allEdges = !(freeFraction > 0);
+  Eigen::VectorXd target(ne), C(ne);
+  Eigen::MatrixX3d g(ne, 3);
+  std::vector<int> column(ne, -1);
+  MatrixX3d step(X.rows(), 3);
   while (out.maxStrain > tolerance && out.iterations < maxIterations) {
-    for (int e = 0; e < d.edges.rows(); ++e) {
-      const double len = (X.row(d.edges(e, 0)) - X.row(d.edges(e, 1))).norm();
-      target[e] = std::clamp(len, d.rest[e] * (1 - inner), d.rest[e] * (1 + inner));
+    int na = 0;
+    for (int e = 0; e < ne; ++e) {
+      const Eigen::RowVector3d edge = X.row(E(e, 0)) - X.row(E(e, 1));
+      const double len = edge.norm();
+      const bool active = allEdges || std::abs(len / d.rest[e] - 1) > freeFraction * tolerance;
+      column[e] = active ? na++ : -1;
+      target[e] = active ? std::clamp(len, d.rest[e] * (1 - inner), d.rest[e] * (1 + inner)) : len;
+      g.row(e) = 2.0 * edge / target[e];
+      C[e] = len * len / target[e] - target[e];
     }
-    const Eigen::SparseMatrix<double> G = edgeLengthConstraintJacobian(X, d.edges, target);
-    const Eigen::SparseMatrix<double> GW = G * d.inverseMass.asDiagonal();
-    const Eigen::SparseMatrix<double> A = GW * G.transpose();
-    if (!d.analysed) {
-      d.solver.analyzePattern(A);
-      d.analysed = true;
+    const Eigen::VectorXd lambda = allEdges ? d.solveAll(g, C) : d.solveActive(g, C, column, na);
+    // step = M^-1 G^T lambda
+    step.setZero();
+    for (int e = 0; e < ne; ++e) {
+      step.row(E(e, 0)) += lambda[e] * g.row(e);
+      step.row(E(e, 1)) -= lambda[e] * g.row(e);
     }
-    d.solver.factorize(A);
-    if (d.solver.info() != Eigen::Success)
-      throw std::runtime_error("fast projection: the constraint system is singular (degenerate mesh)");
-    const Eigen::VectorXd C = edgeLengthConstraints(X, d.edges, target);
-    const Eigen::VectorXd dx = GW.transpose() * d.solver.solve(C);
+    step.array().colwise() *= d.inverseMass.array();
     // The full step zeroes the linearised constraints; far from the constraint manifold it can
-    // overshoot, so halve it until the constraint residual decreases (at most a few times).
+    // overshoot, so halve it until the constraint residual (all edges, free ones measured against
+    // their current length) decreases.
     const double before = C.squaredNorm();
     MatrixX3d trial = X;
     for (double t = 1.0; t > 1e-3; t *= 0.5) {
-      for (int v = 0; v < X.rows(); ++v) trial.row(v) = X.row(v) - t * dx.segment<3>(3 * v).transpose();
-      if (edgeLengthConstraints(trial, d.edges, target).squaredNorm() < before) break;
+      trial = X - t * step;
+      if (edgeLengthConstraints(trial, E, target).squaredNorm() < before) break;
     }
+    if (!trial.allFinite())
+      throw std::runtime_error("fast projection: the projection diverged (non-finite positions)");
     X = trial;
     ++out.iterations;
-    out.maxStrain = maxEdgeStrain(X, d.edges, d.rest);
+    out.maxStrain = maxEdgeStrain(X, E, d.rest);
   }
   out.converged = out.maxStrain <= tolerance;
   return out;

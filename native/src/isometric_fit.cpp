@@ -60,7 +60,8 @@ IsometricFitResult fitIsometric(const Patch& P, const ClosestPointQuery& onP, co
     }
     velocity = opt.damping * velocity + h * force;
     MatrixX3d next = X + h * velocity;
-    const auto outcome = projection.project(next, opt.strainTolerance, opt.maxProjectionIterations);
+    const auto outcome = projection.project(next, opt.strainTolerance, opt.maxProjectionIterations,
+                                             opt.freeStrainFraction);
     r.projectionIterations += outcome.iterations;
     velocity = (next - X) / h;
     X = std::move(next);

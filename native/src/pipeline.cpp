@@ -1,6 +1,7 @@
 #include "flatfit/pipeline.h"
 
 #include <atomic>
+#include <cmath>
 #include <chrono>
 #include <exception>
 #include <mutex>
@@ -14,6 +15,11 @@ namespace flatfit {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// Strain over all edges below which a stalled FL result, relaxed together with its pattern,
+// counts as flattenable (issue contract: an FL result has max strain <= 1e-6).
+constexpr double kFlStrain = 0.98e-6;
+constexpr double kTwoPi = 6.283185307179586476925286766559;
 
 double secondsSince(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -68,32 +74,67 @@ Candidate runCandidate(const Patch& P, const ClosestPointQuery& onP, const Matri
   const double flSeconds = secondsSince(t0);
 
   t0 = Clock::now();
-  const LayoutResult layout = layoutPattern(fl.V, P.F, options.layout, progress);
+  LayoutResult layout = layoutPattern(fl.V, P.F, options.layout, progress);
   const double layoutSeconds = secondsSince(t0);
   c.stages.push_back(measure("fl_mesh", fl.iterations, flSeconds, P, onP, fl.V, layout.U));
   c.stages.push_back(measure("layout", layout.iterations, layoutSeconds, P, onP, fl.V, layout.U));
+  MatrixX3d V0 = fl.V;
+  // When the angle-sum solver stalls short of its tolerance (measured floors 3.6e-4 .. 2.3e-2
+  // rad on some caps and covers), the pair (M0, D0) is relaxed to a strain of kFlStrain over all
+  // edges with the boundary fixed (relax.h). Where that succeeds, M0 is isometric to a valid
+  // pattern to that accuracy, i.e. flattenable, and its angle residual is re-measured.
+  if (!fl.converged) {
+    t0 = Clock::now();
+    PairRelaxOptions finish;
+    finish.maxStrain = kFlStrain;
+    finish.maxIterations = 100;
+    const PairRelaxResult r =
+        relaxPair(fl.V, layout.U, P.F, P.V, P.topology.isBoundaryVertex, finish, progress);
+    if (r.converged && checkPattern(r.U, P.F).valid()) {
+      V0 = r.V;
+      layout.U = r.U;
+      c.flConverged = true;
+      const Eigen::VectorXd theta = angleSums(V0, P.F);
+      c.angleResidual = 0;
+      for (int v : P.topology.interiorVertices)
+        c.angleResidual = std::max(c.angleResidual, std::abs(kTwoPi - theta[v]));
+    }
+    c.stages.push_back(measure("fl_finish", r.iterations, secondsSince(t0), P, onP, r.V, r.U));
+  }
   if (options.method == "fl") {
-    if (!fl.converged)
+    if (!c.flConverged)
       throw FitError("FL-mesh processing did not converge (angle residual " +
-                     std::to_string(fl.maxAngleResidual) + " rad): " + fl.message);
+                     std::to_string(fl.maxAngleResidual) + " rad): " + fl.message +
+                     "; relaxing it to a flat pattern did not succeed either. The patch is too "
+                     "curved for one flattenable piece with this boundary: cut it into smaller panels.");
     requireValidPattern(layout.U, P.F, "the FL-mesh layout");
-    c.V = fl.V;
+    c.V = V0;
     c.U = layout.U;
     return c;
   }
   // Method "direct" uses D0 for its edge lengths and re-lays the pattern during relaxation, so
   // only its final pattern has to be a valid cutting pattern.
-  t0 = Clock::now();
-  const IsometricFitResult fitted = fitIsometric(P, onP, fl.V, layout.U, options.fit, progress);
-  c.stages.push_back(measure("fit", fitted.steps, secondsSince(t0), P, onP, fitted.V, layout.U));
-
-  t0 = Clock::now();
+  // Fitting lets edges well inside the strain band change length freely (the active-set
+  // projection, fast_projection.h): much closer fits, but a fit that uses the whole band can
+  // leave a state the relaxation cannot bring to the limit (measured: the shoe toe cap and the
+  // saddle at 5 %). Then the fit is run again with every edge held inside the band, which
+  // stays nearer the pattern's shape and relaxes more easily.
+  IsometricFitOptions fitOptions = options.fit;
   PairRelaxOptions relaxOptions = options.relax;
   relaxOptions.maxStrain = options.maxStrain;
-  const PairRelaxResult relaxed = relaxPair(fitted.V, layout.U, P.F, P.V, P.topology.isBoundaryVertex,
-                                            relaxOptions, progress);
-  c.stages.push_back(measure("relax", relaxed.iterations3d + relaxed.iterations2d, secondsSince(t0),
-                             P, onP, relaxed.V, relaxed.U));
+  PairRelaxResult relaxed;
+  for (;;) {
+    t0 = Clock::now();
+    const IsometricFitResult fitted = fitIsometric(P, onP, V0, layout.U, fitOptions, progress);
+    c.stages.push_back(measure("fit", fitted.steps, secondsSince(t0), P, onP, fitted.V, layout.U));
+    t0 = Clock::now();
+    relaxed = relaxPair(fitted.V, layout.U, P.F, P.V, P.topology.isBoundaryVertex, relaxOptions, progress);
+    c.stages.push_back(measure("relax", relaxed.iterations3d + relaxed.iterations2d, secondsSince(t0),
+                               P, onP, relaxed.V, relaxed.U));
+    const bool ok = relaxed.converged && checkPattern(relaxed.U, P.F).valid();
+    if (ok || !(fitOptions.freeStrainFraction > 0)) break;
+    fitOptions.freeStrainFraction = 0;
+  }
   requireValidPattern(relaxed.U, P.F, "relaxation");
   if (!relaxed.converged) {
     std::ostringstream s;
@@ -108,9 +149,19 @@ Candidate runCandidate(const Patch& P, const ClosestPointQuery& onP, const Matri
 
 }  // namespace
 
-FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback& callback) {
+FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback& callback,
+              const ClosestPointQuery* target) {
+  if (options.method == "multiscale" ||
+      (options.method == "auto" && P.numFaces() > options.multiscaleAboveFaces))
+    return fitMultiscale(P, options, callback);
+  if (options.method == "auto") {
+    FitOptions direct = options;
+    direct.method = "direct";
+    return fit(P, direct, callback, target);
+  }
   if (options.method != "fl" && options.method != "direct")
-    throw std::invalid_argument("unknown method '" + options.method + "' (use 'fl' or 'direct')");
+    throw std::invalid_argument("unknown method '" + options.method +
+                                "' (use 'fl', 'direct', 'multiscale' or 'auto')");
   if (!(options.maxStrain > 0 && options.maxStrain < 1))
     throw std::invalid_argument("the strain limit must be between 0 and 1 (e.g. 0.05 for 5 %)");
   if (options.perturbations < 0) throw std::invalid_argument("the number of perturbations must be >= 0");
@@ -128,7 +179,9 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
   });
 
   const auto start = Clock::now();
-  const ClosestPointQuery onP(P.V, P.F);
+  std::unique_ptr<ClosestPointQuery> ownQuery;
+  if (!target) ownQuery = std::make_unique<ClosestPointQuery>(P.V, P.F);
+  const ClosestPointQuery& onP = target ? *target : *ownQuery;
   const bool direct = options.method == "direct";
   const bool perturb = direct && options.perturbations > 0 && !P.topology.interiorVertices.empty();
   const int count = perturb ? options.perturbations + 1 : 1;

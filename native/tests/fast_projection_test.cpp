@@ -73,6 +73,25 @@ TEST(FastProjection, OnlyPullsEdgesBackIntoTheBand) {
   EXPECT_GT(out.maxStrain, 0.05);
 }
 
+TEST(FastProjection, ActiveSetProjectsUnderTheToleranceAndMatchesTheFullSystemWhenAllAreActive) {
+  const Patch P = test::loadSample("cap_hemisphere_bff.obj");
+  const MatrixX2i& E = P.topology.edges;
+  const Eigen::VectorXd l = restLengthsOf(P.V, E);
+  const MatrixX3d X0 = jitter(P.V, 0.05 * l.mean(), 11);
+  // Active set: converges under the band; edges that started well inside it were free to move.
+  MatrixX3d X = X0;
+  FastProjection active(P.numVertices(), E, l);
+  const auto out = active.project(X, 0.02, 50, 0.5);
+  EXPECT_TRUE(out.converged);
+  EXPECT_LE(out.maxStrain, 0.02);
+  // A free fraction so small that every stretched edge is active gives the full system's step.
+  MatrixX3d A = X0, B = X0;
+  FastProjection all(P.numVertices(), E, l), tiny(P.numVertices(), E, l);
+  all.project(A, 0.02, 1, 0);
+  tiny.project(B, 0.02, 1, 1e-12);
+  EXPECT_LT((A - B).cwiseAbs().maxCoeff(), 1e-9 * l.mean());
+}
+
 TEST(FastProjection, RejectsZeroRestLength) {
   const auto m = test::grid(2, 2);
   const Patch P = makePatch(m.V, m.F);

@@ -44,6 +44,8 @@ struct IsometricFitOptions {
   double damping = 0.9;           // fraction of the velocity kept per step (0 = quasi-static)
   int maxSteps = 400;             // hard cap on integration steps
   int maxProjectionIterations = 20;  // per step
+  double freeStrainFraction = 0.5;  // projection: edges below this times strainTolerance are
+                                    // unconstrained (0 = every edge constrained; fast_projection.h)
   double boundaryInverseMass = 0.01;  // 1 / mass of boundary vertices in the projection (interior 1)
   int stallWindow = 15;           // steps over which E must improve ...
   double stallTolerance = 2e-3;   // ... by at least this fraction, or the fit stops

@@ -27,12 +27,18 @@
 #include "flatfit/mesh.h"
 #include "flatfit/perturb.h"
 #include "flatfit/progress.h"
+#include "flatfit/multiscale.h"
 #include "flatfit/relax.h"
 
 namespace flatfit {
 
 struct FitOptions {
-  std::string method = "direct";  // "fl" or "direct"
+  std::string method = "auto";  // "fl", "direct", "multiscale" (Sec. 3, multiscale.h) or "auto"
+  // Method "auto": multiscale above this many faces of P, else direct. Direct takes about a second
+  // per 2k faces and grows faster than linearly; the CVD coarsening to ~1000 sites needs clusters
+  // of several faces each, and failed to give a valid dual on 7k-face samples (measured).
+  int multiscaleAboveFaces = 20000;
+  MultiscaleOptions multiscale;   // method "multiscale": coarsening, levels, gap filling
   double maxStrain = 0.05;        // s: strain limit over all edges (0.05 = 5 %), method "direct"
   FlMeshOptions flMesh;           // FL-mesh processing
   LayoutOptions layout;           // planar layout of the FL mesh
@@ -53,6 +59,7 @@ struct StageReport {
   double maxStrain = 0;   // max edge strain after the stage
   double meanStrain = 0;  // mean edge strain after the stage
   double boundaryGap = 0;  // max distance of a boundary vertex of M from its place on P / diagonal
+  double peakMemoryMiB = 0;  // process peak resident memory after the stage (multiscale only)
 };
 
 // One perturbation candidate of method "direct".
@@ -81,6 +88,9 @@ class FitError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-FitResult fit(const Patch& P, const FitOptions& options = {}, const ProgressCallback& progress = {});
+// `target` (optional): fit onto this surface instead of P (the multiscale driver passes the dense
+// input while P is its coarse patch); E and the stage reports then measure against `target`.
+FitResult fit(const Patch& P, const FitOptions& options = {}, const ProgressCallback& progress = {},
+              const ClosestPointQuery* target = nullptr);
 
 }  // namespace flatfit

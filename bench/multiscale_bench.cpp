@@ -1,0 +1,120 @@
+// Multiscale benchmark (paper Sec. 3): method "multiscale" end to end on dense patches, per
+// stage time and process peak memory (getrusage ru_maxrss), and the quality metrics recomputed
+// from the written result (metrics.h). Prints figures; asserts nothing.
+//   multiscale_bench                       the two dense samples and 200k / 500k-face subdivisions
+//   multiscale_bench FILE.obj [LIMIT ...]  one file (limits as fractions, default 0.01 0.05)
+// Peak memory is per process: run one mesh per process for clean figures (the default list
+// runs each case in a child process for that reason).
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "flatfit/closest_point.h"
+#include "flatfit/mesh_io.h"
+#include "flatfit/metrics.h"
+#include "flatfit/pipeline.h"
+
+using namespace flatfit;
+
+namespace {
+
+// Midpoint 1-to-4 subdivision of every triangle (boundary edges included).
+void subdivide(MatrixX3d& V, MatrixX3i& F) {
+  std::map<std::pair<int, int>, int> mid;
+  std::vector<Eigen::RowVector3d> extra;
+  const int nv = static_cast<int>(V.rows());
+  auto at = [&](int a, int b) {
+    const auto key = std::make_pair(std::min(a, b), std::max(a, b));
+    auto it = mid.find(key);
+    if (it != mid.end()) return it->second;
+    const int id = nv + static_cast<int>(extra.size());
+    extra.push_back(0.5 * (V.row(a) + V.row(b)));
+    mid[key] = id;
+    return id;
+  };
+  MatrixX3i G(4 * F.rows(), 3);
+  for (int f = 0; f < F.rows(); ++f) {
+    const int a = F(f, 0), b = F(f, 1), c = F(f, 2);
+    const int ab = at(a, b), bc = at(b, c), ca = at(c, a);
+    G.row(4 * f) << a, ab, ca;
+    G.row(4 * f + 1) << ab, b, bc;
+    G.row(4 * f + 2) << ca, bc, c;
+    G.row(4 * f + 3) << ab, bc, ca;
+  }
+  V.conservativeResize(nv + static_cast<int>(extra.size()), 3);
+  for (std::size_t i = 0; i < extra.size(); ++i) V.row(nv + static_cast<int>(i)) = extra[i];
+  F = G;
+}
+
+Patch load(const std::string& path, int subdivisions) {
+  MeshData d = readMesh(path);
+  for (int k = 0; k < subdivisions; ++k) subdivide(d.V, d.F);
+  return makePatch(d.V, d.F);
+}
+
+void run(const std::string& name, const Patch& P, double limit) {
+  FitOptions o;
+  o.method = "multiscale";
+  o.maxStrain = limit;
+  std::printf("\n%s: %d faces, %d vertices, limit %.0f %%\n", name.c_str(), P.numFaces(), P.numVertices(),
+              100 * limit);
+  try {
+    const FitResult r = fit(P, o);
+    for (const auto& s : r.stages)
+      std::printf("  %-16s %6d it %7.3f s  peak %7.1f MiB  E/diag %.5f  max strain %.4f  mean %.5f\n",
+                  s.name.c_str(), s.iterations, s.seconds, s.peakMemoryMiB, s.error, s.maxStrain, s.meanStrain);
+    const ClosestPointQuery onP(P.V, P.F);
+    const Metrics m = evaluateResult(P, onP, r.V, r.U, r.F);
+    const Patch M = makePatch(r.V, r.F);  // throws if not a disk
+    std::printf("  TOTAL %.2f s, peak %.1f MiB | result %d faces (%.2f of input), %d vertices, disk yes\n",
+                r.seconds, r.stages.back().peakMemoryMiB, m.numFaces, static_cast<double>(m.numFaces) / P.numFaces(),
+                m.numVertices);
+    std::printf("  recomputed: max strain %.5f (limit %.3f) mean %.5f | E/diag %.6f  max M->P/diag %.5f  "
+                "max P->M/diag %.5f | boundary gap/diag %.2e | pattern flipped %d degenerate %d overlap %s\n",
+                m.maxStrain, limit, m.meanStrain, m.shape.meanOverDiagonal, m.shape.maxMToP / P.diagonal(),
+                m.shape.maxPToM / P.diagonal(), m.boundaryGapOverDiagonal, m.pattern.flipped, m.pattern.degenerate,
+                m.pattern.overlaps ? "YES" : "no");
+    (void)M;
+  } catch (const std::exception& e) {
+    std::printf("  FAILED: %s\n", e.what());
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc >= 2) {
+    std::string path = argv[1];
+    int sub = 0;
+    if (const char* s = std::getenv("SUBDIVIDE")) sub = std::atoi(s);
+    std::vector<double> limits;
+    for (int i = 2; i < argc; ++i) limits.push_back(std::atof(argv[i]));
+    if (limits.empty()) limits = {0.01, 0.05};
+    const Patch P = load(path, sub);
+    for (double l : limits) run(path + (sub ? " x" + std::to_string(sub) : ""), P, l);
+    return 0;
+  }
+  const std::string dir = FLATFIT_SAMPLES_DIR;
+  struct Case { std::string file; int sub; };
+  const std::vector<Case> cases = {{dir + "/dense_garment_shirt_front_gf_loop2.obj", 0},
+                                   {dir + "/dense_dev_half_cylinder_cgal_x64.obj", 0},
+                                   {dir + "/garment_dress_front_diffavatar.obj", 2},    // ~250k
+                                   {dir + "/body_face_bff.obj", 2}};                    // ~546k
+  for (const auto& c : cases)
+    for (double limit : {0.01, 0.05}) {
+      std::fflush(stdout);
+      const pid_t pid = fork();
+      if (pid == 0) {
+        run(c.file + (c.sub ? " subdivided x" + std::to_string(c.sub) : ""), load(c.file, c.sub), limit);
+        std::fflush(stdout);
+        _exit(0);
+      }
+      int status = 0;
+      waitpid(pid, &status, 0);
+    }
+}

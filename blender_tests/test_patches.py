@@ -1,0 +1,175 @@
+"""The bpy-free layer for several patches (patches.py, core.fit_mesh, core.write_result_obj).
+Runs under plain python3 too."""
+
+import numpy as np
+import pytest
+
+import helpers
+
+helpers.add_addon_to_path()
+from flatfit import core, patches  # noqa: E402
+
+
+def test_connected_labels():
+    assert patches.connected_labels(6, [[0, 1], [4, 5], [1, 3]]).tolist() == [0, 0, 1, 0, 2, 2]
+    assert patches.connected_labels(3, np.empty((0, 2))).tolist() == [0, 1, 2]
+    # A long chain given backwards: still one component.
+    n = 1000
+    chain = np.column_stack([np.arange(n - 1, 0, -1), np.arange(n - 2, -1, -1)])
+    assert set(patches.connected_labels(n, chain).tolist()) == {0}
+
+
+def _bowtie_loops():
+    loop_poly = np.array([0, 0, 0, 1, 1, 1])
+    loop_vert = np.array([0, 1, 2, 0, 3, 4])
+    edges = np.array([[0, 1], [1, 2], [2, 0], [0, 3], [3, 4], [4, 0]])
+    return loop_poly, loop_vert, np.arange(6), edges
+
+
+def test_polygon_patches_seams_and_lone_vertices():
+    loop_poly, loop_vert, loop_edge, edges = _bowtie_loops()
+    no_seam = np.zeros(6, dtype=bool)
+    # Faces meeting at a lone vertex stay one patch (the check then names that vertex) ...
+    assert patches.polygon_patches(2, loop_poly, loop_edge, no_seam, loop_vert, edges).tolist() == [0, 0]
+    # ... unless a seam touches the vertex.
+    seam = no_seam.copy()
+    seam[0] = True
+    assert patches.polygon_patches(2, loop_poly, loop_edge, seam, loop_vert, edges).tolist() == [0, 1]
+
+
+def test_pack_offsets_never_overlap():
+    rng = np.random.default_rng(3)
+    pieces = [rng.random((20, 2)) * rng.uniform(0.1, 3.0, 2) + rng.uniform(-5, 5, 2) for _ in range(9)]
+    offsets = patches.pack_offsets(pieces, gap=0.1)
+    placed = [p + o for p, o in zip(pieces, offsets)]
+    assert not patches.boxes_overlap(placed)
+    lo = np.min(np.vstack(placed), axis=0)
+    assert np.allclose(lo, 0.0)
+    with pytest.raises(ValueError):
+        patches.pack_offsets(pieces, gap=-1)
+
+
+def two_patch_grid():
+    """An 8 x 4 quad grid, gently curved, cut in two at x = 0.5 (labels per triangle)."""
+    V, quads = helpers.grid(8, 4, 1.0)
+    V[:, 2] = 0.2 * (V[:, 0] - 0.5) ** 2 + 0.1 * V[:, 1] ** 2
+    F = np.array(helpers.triangles_of(quads), dtype=np.int32)
+    label = (V[F].mean(axis=1)[:, 0] > 0.5).astype(int)
+    return V, F, label
+
+
+def corner_strain(V, F, corner_U):
+    """Strain of every triangle edge from positions and per-corner pattern points."""
+    out = []
+    for a, b in ((0, 1), (1, 2), (2, 0)):
+        lv = np.linalg.norm(V[F[:, a]] - V[F[:, b]], axis=1)
+        lu = np.linalg.norm(corner_U[:, a] - corner_U[:, b], axis=1)
+        out.append(np.abs(lv / lu - 1.0))
+    return np.concatenate(out)
+
+
+def test_fit_mesh_two_patches(tmp_path):
+    V, F, label = two_patch_grid()
+    r = core.fit_mesh(V, F, label, names=["left", "right"], method="direct", max_strain=0.05)
+    assert [pf.name for pf in r.patches] == ["left", "right"]
+    seam = np.flatnonzero(np.isclose(V[:, 0], 0.5))
+    assert np.array_equal(r.V[seam], V[seam])  # shared and unmoved
+    assert corner_strain(r.V, F, r.corner_U).max() <= 0.05 + 1e-9
+    assert r.metrics["max_strain"] == pytest.approx(corner_strain(r.V, F, r.corner_U).max(), abs=1e-12)
+    pieces = [pf.pattern()[np.unique(pf.patch.F)] for pf in r.patches]
+    assert not patches.boxes_overlap(pieces)
+    again = core.mesh_metrics(V, F, [pf.patch for pf in r.patches], r.V, r.corner_U)
+    assert again["max_strain"] == pytest.approx(r.metrics["max_strain"], abs=1e-12)
+    assert again["shape_error"] == pytest.approx(r.metrics["shape_error"], rel=1e-9)
+
+    path = tmp_path / "two.obj"
+    core.write_result_obj(path, r.V, F, r.corner_U, [pf.patch for pf in r.patches])
+    text = path.read_text().splitlines()
+    assert sum(line.startswith("g ") for line in text) == 2
+    assert sum(line.startswith("vt ") for line in text) == len(V) + len(seam)
+
+
+def test_fit_mesh_errors_name_the_patch():
+    V, F, label = two_patch_grid()
+    with pytest.raises(core.Cancelled):
+        core.fit_mesh(V, F, label, progress=lambda *a: False, method="direct")
+    calls = []
+
+    def progress(stage, fraction, candidate, candidates, patch, num):
+        calls.append((patch, num))
+        return True
+
+    core.fit_mesh(V, F, label, progress=progress, workers=1, method="fl")
+    assert {p for p, _ in calls} == {0, 1} and {n for _, n in calls} == {2}
+
+
+def test_normalised_layout():
+    corner = np.array([[[2.0, 1.0], [4.0, 1.0], [2.0, 2.0]]])
+    uv, scale = core.normalised_layout(corner)
+    assert scale == 2.0 and uv.min() == 0.0 and uv.max() == 1.0
+    assert np.allclose(uv * scale + [2.0, 1.0], corner)
+
+
+def test_error_in_one_patch_names_it_and_maps_indices(monkeypatch):
+    V, F, label = two_patch_grid()
+    real = core._native_fit
+    native = core.native()
+
+    def fail_on_right(Vp, Fp, options, progress):
+        if Vp[:, 0].min() >= 0.5 - 1e-12:
+            raise native.FitError("could not reach the strain limit")
+        return real(Vp, Fp, options, progress)
+
+    monkeypatch.setattr(core, "_native_fit", fail_on_right)
+    with pytest.raises(core.FitError, match="^right: could not reach"):
+        core.fit_mesh(V, F, label, names=["left", "right"], method="direct", workers=2)
+
+
+def subdivide(V, U, F):
+    """1-to-4 midpoint split of (V, U, F): each small triangle is an affine image of its parent
+    in both V and U, so every edge keeps its parent edge's strain."""
+    F = np.asarray(F, dtype=np.int64)
+    e = np.sort(np.vstack([F[:, [1, 2]], F[:, [2, 0]], F[:, [0, 1]]]), axis=1)
+    uniq, inv = np.unique(e, axis=0, return_inverse=True)
+    mid = len(V) + inv.reshape(3, -1).T  # midpoint opposite corner 0, 1, 2
+    V2 = np.vstack([V, (V[uniq[:, 0]] + V[uniq[:, 1]]) / 2])
+    U2 = np.vstack([U, (U[uniq[:, 0]] + U[uniq[:, 1]]) / 2])
+    a, b, c = F.T
+    ma, mb, mc = mid.T
+    F2 = np.vstack([np.column_stack([a, mc, mb]), np.column_stack([mc, b, ma]),
+                    np.column_stack([mb, ma, c]), np.column_stack([ma, mb, mc])])
+    return V2, U2, F2.astype(np.int32)
+
+
+def remeshing_fit(real):
+    """A stand-in for a topology-changing native fit (like multiscale): the real fit, then
+    subdivided; metrics recomputed natively for the new mesh."""
+    def fit(V, F, options, progress):
+        out = real(V, F, options, progress)
+        V2, U2, F2 = subdivide(np.asarray(out["V"]), np.asarray(out["U"]), np.asarray(out["F"]))
+        out = dict(out, V=V2, U=U2, F=F2)
+        out["metrics"] = core.native().metrics(V, F, V2, U2, F2)
+        return out
+    return fit
+
+
+def test_fit_mesh_remeshed_patches_still_meet(monkeypatch):
+    V, F, label = two_patch_grid()
+    monkeypatch.setattr(core, "_native_fit", remeshing_fit(core._native_fit))
+    r = core.fit_mesh(V, F, label, names=["left", "right"], method="direct", max_strain=0.05)
+    assert r.remeshed and len(r.F) == 4 * len(F)
+    seam_in = np.flatnonzero(np.isclose(V[:, 0], 0.5))
+    # The seam: 5 input vertices + 4 midpoints, each one vertex of the result, shared.
+    used = [set(pf.patch.vertices.tolist()) for pf in r.patches]
+    shared = np.array(sorted(used[0] & used[1]))
+    assert len(shared) == 2 * len(seam_in) - 1
+    s = V[seam_in[np.argsort(V[seam_in, 1])]]
+    expected = np.vstack([s, (s[:-1] + s[1:]) / 2])
+    assert sorted(map(tuple, r.V[shared])) == sorted(map(tuple, expected))
+    assert sorted(r.source_vertex[r.source_vertex >= 0].tolist())[:1] == [0]
+    assert np.array_equal(r.V[r.source_vertex >= 0], V[r.source_vertex[r.source_vertex >= 0]])
+    assert corner_strain(r.V, r.F, r.corner_U).max() <= 0.05 + 1e-9
+    again = core.mesh_metrics(V, F, r.input_patches, r.V, r.corner_U, [pf.patch for pf in r.patches])
+    assert again["max_strain"] == pytest.approx(r.metrics["max_strain"], abs=1e-12)
+    pieces = [pf.pattern()[np.unique(pf.patch.F)] for pf in r.patches]
+    assert not patches.boxes_overlap(pieces)

@@ -1,0 +1,44 @@
+// Optimal boundary coarsening (paper Sec. 3.2.1, Eq. 9): a coarse boundary B whose vertices are
+// vertices of P's boundary loop, whose segments are close to a target length and each of whose
+// segments deviates little from the boundary chain it replaces.
+//
+// Starting at the longer end b_s of the longest boundary edge, each segment b_s b_e is chosen so
+// that |b_s b_e| is as close as possible to the target length while the fan area
+//     A_{s:e} = sum_{s < i < e} Area(b_s, b_i, b_{i+1})                          (Eq. 9)
+// stays below epsilon; the search then restarts from b_e until the loop is closed. A last
+// segment shorter than a third of the target is merged into the one before it when the merged
+// segment still satisfies Eq. 9.
+// The paper sets the target to |dP| / n with n "the number of vertices expected on the coarsened
+// mesh"; read literally (n = all coarse vertices) that gives boundary segments far shorter than
+// the coarse mesh's edges, so here the target is a length (the coarse mesh's mean edge length,
+// chosen by the caller), i.e. n = the expected number of coarse BOUNDARY vertices.
+// epsilon = areaFactor * (mean triangle area of P) unless given (the paper's 100 * A-bar).
+// Preconditions: P a valid patch. Cost: O(|dP|) (each segment scans its own chain once).
+#pragma once
+
+#include <vector>
+
+#include "flatfit/mesh.h"
+
+namespace flatfit {
+
+struct BoundaryCoarseningOptions {
+  double segmentLength = 0;  // target |b_s b_e| (mesh units); 0 = |dP| / targetSegments
+  int targetSegments = 32;   // n of Eq. 9 when segmentLength = 0 (expected boundary vertices of B)
+  double areaThreshold = 0;  // epsilon of Eq. 9 (mesh units^2); 0 = areaFactor * mean triangle area
+  double areaFactor = 100;   // epsilon / mean triangle area of P when areaThreshold = 0
+  int minSegments = 3;       // B has at least this many vertices
+};
+
+struct BoundaryCoarseningResult {
+  std::vector<int> vertices;       // B: vertex indices of P, in P's boundary-loop order
+  std::vector<int> loopPositions;  // position of each in P.topology.boundaryLoop (increasing mod l)
+  double segmentLength = 0;        // target length used
+  double areaThreshold = 0;        // epsilon used
+  double maxDeviationArea = 0;     // max over segments of A_{s:e}
+  double minSegment = 0, maxSegment = 0;  // shortest / longest |b_s b_e|
+};
+
+BoundaryCoarseningResult coarsenBoundary(const Patch& P, const BoundaryCoarseningOptions& options = {});
+
+}  // namespace flatfit

@@ -1,0 +1,54 @@
+// Coarse-to-fine fitting for dense patches (paper Sec. 3): the driver of method "multiscale".
+//
+//   P --(3.2.1) coarse boundary B--(3.1) CVD--> P_s (about coarseVertices vertices)
+//     --direct pipeline on P_s, fitted onto the dense P (perturbation included)--> (M^0, D^0)
+//     --L refinement levels (refinement.h): split 1-to-4 in M and D, local fit + smoothing
+//       (Eqs. 7, 8), parallel spring relaxation--> (M^L, D^L)
+//     --(3.2) gap filling (gap_filling.h) + a last spring relaxation--> (M, D)
+// The number of levels L and the coarse size are chosen together so that the result has about
+// targetVertices vertices (P's count by default): L is the smallest level count with
+// (target - |dP|) / 4^L <= coarseVertices, and the coarse size is what 4^L splits (plus the
+// gap vertices) turn into the target. The coarse boundary spacing is the coarse mesh's mean edge
+// length.
+// The result has its own connectivity: FitResult::F is M's (not P's), V and U have one row per
+// vertex of M; M's boundary is P's boundary loop, every vertex at P's exact position.
+// Every promise is checked on the output (strain over all edges from V and U, pattern validity,
+// boundary gap); a broken one throws FitError. Stages are reported in FitResult::stages
+// ("boundary", "cvd", "coarse_<stage>" of the coarse fit, "level_j", "gap_filling").
+// Preconditions: P a valid patch. Cost: the coarse fit (seconds) plus O(V) per level per
+// iteration; memory O(V + F).
+#pragma once
+
+#include "flatfit/boundary_coarsening.h"
+#include "flatfit/cvd.h"
+#include "flatfit/gap_filling.h"
+#include "flatfit/mesh.h"
+#include "flatfit/progress.h"
+#include "flatfit/refinement.h"
+
+namespace flatfit {
+
+struct MultiscaleOptions {
+  int coarseVertices = 1000;    // most vertices of the coarse patch P_s
+  int minCoarseVertices = 150;  // fewest vertices of P_s
+  int targetVertices = 0;       // vertices wanted in the result (0 = P's count)
+  int levels = -1;              // refinement levels (-1 = chosen from the sizes above)
+  int coarsePerturbations = 4;  // N* of the coarse fit (-1 = FitOptions::perturbations)
+  bool measureStages = true;    // E(M, P) after every stage (one closest-point pass each)
+  BoundaryCoarseningOptions boundary;  // segmentLength 0 = coarse mean edge length
+  CvdOptions cvd;                      // sites is set by the driver
+  RefinementOptions refinement;        // relax.maxStrain is set from FitOptions::maxStrain
+  GapFillingOptions gaps;
+  int finalRelaxIterations = 2000;     // spring relaxation after gap filling
+};
+
+struct FitOptions;
+struct FitResult;
+
+// Called by fit() for method "multiscale" (and "auto" above FitOptions::multiscaleAboveFaces).
+FitResult fitMultiscale(const Patch& P, const FitOptions& options, const ProgressCallback& progress);
+
+// Process peak resident memory so far (MiB, getrusage), 0 where unsupported.
+double peakMemoryMiB();
+
+}  // namespace flatfit

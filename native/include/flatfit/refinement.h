@@ -1,0 +1,95 @@
+// Refinement of a flattenable pair (M, D) by one level (paper Sec. 3.1): topological split in
+// 3D and 2D together, local fitting and smoothing (Eqs. 7 and 8), and spring relaxation of
+// M's interior vertices back to D's edge lengths.
+//
+// - Split: every edge NOT on the boundary gets its midpoint (in 3D and in 2D); a triangle with
+//   three split edges becomes four, one with a boundary edge three (the quad next to the
+//   boundary edge is cut by the diagonal with the smaller strain), one with two boundary edges
+//   two. Boundary edges are never split, so M's boundary vertices stay the coarse boundary B and
+//   the gap to P's boundary is filled at the end (gap_filling.h). D's triangles are split into
+//   similar / convex pieces, so D stays free of flips and overlaps.
+// - Local fit (Eqs. 7, 8): h_i = c_i - v_i with c_i the closest point on the dense P, filtered
+//   `filterIterations` times by h_i <- mean of the neighbours' h (Eq. 7), then
+//     v_i += w / |N_i| ( h_i / |h_i| sum_k |v_i v_k| + sum_k (v_k - v_i) ),  w = w_fit (Eq. 8),
+//   w_fit = fitWeight * e^-j at level j. The fitting part is clamped to |h_i| so a vertex never
+//   overshoots the surface (Eq. 8 alone moves by w times the mean edge length whatever |h_i|).
+// - Spring relaxation: the energy sum (|v_i v_k| - l_ik)^2 with l_ik = |u_i u_k| minimised by a
+//   Jacobi (parallel, position-based) strain-limiting iteration: an edge is only pulled when its
+//   strain leaves the band `band * maxStrain`, so the fit keeps the strain budget it may use.
+//   The paper runs this on a GPU; here every iteration is a parallel gather over vertices on
+//   `threads` CPU threads (no write conflicts, deterministic whatever the thread count).
+//   It stops when the max strain over ALL edges (| |v|/|u| - 1 |) is <= (1 - margin) maxStrain.
+// - Safeguard: when the relaxation does not get there, the endpoints of the violating edges
+//   (and a growing ring around them) go back to their positions before the fit, up to
+//   `maxReverts` times, finally the whole round is undone; so a level never leaves the strain
+//   limit when its split state was within it.
+// Remeshing and V-spring inflation (optional in the paper) are not implemented.
+// Cost per level: one closest-point query per vertex per round, O(E) per relaxation iteration.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "flatfit/mesh.h"
+#include "flatfit/progress.h"
+
+namespace flatfit {
+
+class ClosestPointQuery;
+
+// M (V) and D (U) on one connectivity F; `fixed` vertices never move in 3D (M's boundary).
+struct PatternMesh {
+  MatrixX3d V;              // #V by 3
+  MatrixX2d U;              // #V by 2
+  MatrixX3i F;              // #F by 3
+  std::vector<char> fixed;  // #V
+};
+
+// One topological split level (boundary edges kept). New vertices are appended after the old.
+PatternMesh splitPatternMesh(const PatternMesh& m);
+
+struct SpringRelaxOptions {
+  double maxStrain = 0.05;  // strain limit s over all edges
+  double margin = 0.03;     // stop at (1 - margin) s
+  double band = 0.9;        // an edge is pulled back only when its strain exceeds band * s
+  int maxIterations = 150;  // Jacobi iterations at most (the safeguard takes over after)
+  int threads = 0;          // 0 = hardware concurrency (meshes under 20k vertices run on one)
+};
+
+struct SpringRelaxResult {
+  int iterations = 0;
+  double initialMaxStrain = 0;
+  double maxStrain = 0;  // over all edges after relaxing
+  bool converged = false;
+};
+
+SpringRelaxResult relaxSprings(PatternMesh& m, const SpringRelaxOptions& options = {},
+                               const Progress& progress = {});
+
+struct RefinementOptions {
+  double fitWeight = 0.1;    // w_fit at level 0 (Eq. 8); level j uses fitWeight * e^-j
+  int filterIterations = 3;  // Laplacian filtering passes of h (Eq. 7), the paper's 3 to 5
+  int rounds = 2;            // local fit + relaxation rounds per level
+  int maxReverts = 4;        // safeguard rounds (see above)
+  SpringRelaxOptions relax;  // its maxStrain is the limit
+  int threads = 0;           // closest-point queries and relaxation (0 = hardware concurrency)
+};
+
+struct RefinementLevelResult {
+  int level = 0;
+  int vertices = 0, faces = 0;
+  int relaxIterations = 0;   // over all rounds
+  int revertedVertices = 0;  // moved back by the safeguard
+  double meanDistance = 0;   // mean |v - c| over vertices before the last fit round
+  double maxStrain = 0;      // after the level
+  bool converged = false;    // max strain <= limit
+};
+
+// Splits m, fits it toward `onP` and relaxes it; `level` = j >= 1.
+RefinementLevelResult refineLevel(PatternMesh& m, const ClosestPointQuery& onP, int level,
+                                  const RefinementOptions& options = {}, const Progress& progress = {});
+
+// Max strain over all edges of (V, U) with F's edges (helper shared with the driver).
+double patternMeshMaxStrain(const PatternMesh& m);
+
+}  // namespace flatfit

@@ -1,0 +1,178 @@
+#include "flatfit/multiscale.h"
+
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+#include <thread>
+
+#include "flatfit/closest_point.h"
+#include "flatfit/metrics.h"
+#include "flatfit/pipeline.h"
+
+namespace flatfit {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+}  // namespace
+
+double peakMemoryMiB() {
+  rusage u{};
+  if (getrusage(RUSAGE_SELF, &u) != 0) return 0;
+  return u.ru_maxrss / 1024.0;  // Linux: kilobytes
+}
+
+FitResult fitMultiscale(const Patch& P, const FitOptions& options, const ProgressCallback& callback) {
+  if (!(options.maxStrain > 0 && options.maxStrain < 1))
+    throw std::invalid_argument("the strain limit must be between 0 and 1 (e.g. 0.05 for 5 %)");
+  const MultiscaleOptions& mo = options.multiscale;
+  const Progress progress(callback);
+  const auto start = Clock::now();
+  const double diag = P.diagonal();
+  const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
+  FitResult result;
+
+  const ClosestPointQuery onP(P.V, P.F);
+  auto report = [&](const std::string& name, int iterations, Clock::time_point t0, const PatternMesh* m) {
+    StageReport s;
+    s.name = name;
+    s.iterations = iterations;
+    s.seconds = secondsSince(t0);
+    if (m) {
+      const MatrixX2i edges = uniqueEdges(m->F);
+      const Eigen::VectorXd strain = edgeStrains(m->V, m->U, edges);
+      s.maxStrain = strain.maxCoeff();
+      s.meanStrain = strain.mean();
+      if (mo.measureStages) s.error = areaWeightedMeanDistance(m->V, m->F, onP.queryAll(m->V, threads)) / diag;
+    }
+    s.peakMemoryMiB = peakMemoryMiB();
+    result.stages.push_back(s);
+  };
+
+  // Sizes: levels L and coarse vertex count n0 (see the header).
+  const int l = static_cast<int>(P.topology.boundaryLoop.size());
+  const double area = surfaceArea(P.V, P.F), perimeter = boundaryLength(P.V, P.topology.boundaryLoop);
+  const int target = mo.targetVertices > 0 ? mo.targetVertices : P.numVertices();
+  const double refined = std::max(1.0, static_cast<double>(target - l));
+  int levels = mo.levels;
+  if (levels < 0) {
+    levels = 0;
+    while (refined / std::pow(4.0, levels) > mo.coarseVertices) ++levels;
+    // Rather a coarse patch a little above coarseVertices than one below minCoarseVertices,
+    // which would overshoot the target by up to 4x.
+    if (levels > 0 && refined / std::pow(4.0, levels) < mo.minCoarseVertices) --levels;
+  }
+  auto meanEdge = [&](double n) { return std::sqrt(2 * area / (std::sqrt(3.0) * n)); };
+  double n0 = refined / std::pow(4.0, levels);
+  for (int it = 0; it < 3; ++it) {  // V_L ~ 4^L (n0 - 2 nB / 3) + 2 nB / 3
+    const double nB = perimeter / meanEdge(n0);
+    n0 = (refined - 2 * nB / 3) / std::pow(4.0, levels) + 2 * nB / 3;
+  }
+  const int coarse = std::max(mo.minCoarseVertices, static_cast<int>(std::lround(n0)));
+
+  // 1. Coarse boundary B (Sec. 3.2.1).
+  auto t0 = Clock::now();
+  BoundaryCoarseningOptions bo = mo.boundary;
+  if (bo.segmentLength <= 0) bo.segmentLength = meanEdge(coarse);
+  const BoundaryCoarseningResult B = coarsenBoundary(P, bo);
+  report("boundary", static_cast<int>(B.vertices.size()), t0, nullptr);
+
+  // 2. CVD coarsening (Sec. 3.1).
+  t0 = Clock::now();
+  CvdOptions co = mo.cvd;
+  co.sites = coarse;
+  // A clustering whose dual cannot be repaired is retried from other initial sites.
+  CvdResult cvd;
+  for (int attempt = 0;; ++attempt) {
+    try {
+      cvd = coarsenCvd(P, onP, B.vertices, co, progress);
+      break;
+    } catch (const std::runtime_error& e) {
+      if (attempt >= 3) throw FitError(e.what());
+      co.seed += 7919;
+    }
+  }
+  report("cvd", cvd.passes, t0, nullptr);
+  const Patch& Ps = cvd.coarse;
+
+  // 3. Coarse fit with the direct pipeline, onto the dense P.
+  FitOptions direct = options;
+  direct.method = "direct";
+  if (mo.coarsePerturbations >= 0) direct.perturbations = mo.coarsePerturbations;
+  const FitResult coarseFit = fit(Ps, direct, callback, &onP);
+  for (StageReport s : coarseFit.stages) {
+    s.name = "coarse_" + s.name;
+    s.peakMemoryMiB = peakMemoryMiB();
+    result.stages.push_back(s);
+  }
+  result.candidates = coarseFit.candidates;
+  result.bestCandidate = coarseFit.bestCandidate;
+  result.angleResidual = coarseFit.angleResidual;
+  result.flConverged = coarseFit.flConverged;
+
+  // 4. Refinement levels.
+  PatternMesh m;
+  m.V = coarseFit.V;
+  m.U = coarseFit.U;
+  m.F = Ps.F;
+  m.fixed = Ps.topology.isBoundaryVertex;
+  std::vector<int> pVertex(Ps.numVertices(), -1);
+  for (int v = 0; v < Ps.numVertices(); ++v) pVertex[v] = cvd.pVertex[Ps.inputIndex[v]];
+  RefinementOptions ro = mo.refinement;
+  ro.relax.maxStrain = options.maxStrain;
+  if (ro.threads == 0) ro.threads = threads;
+  for (int j = 1; j <= levels; ++j) {
+    t0 = Clock::now();
+    const RefinementLevelResult level = refineLevel(m, onP, j, ro, progress);
+    pVertex.resize(m.V.rows(), -1);
+    report("level_" + std::to_string(j), level.relaxIterations, t0, &m);
+    if (!level.converged) {
+      std::ostringstream s;
+      s << "refinement level " << j << " could not keep the strain limit of " << 100 * options.maxStrain
+        << " % (reached " << 100 * level.maxStrain << " %). Allow a larger strain or use fewer levels.";
+      throw FitError(s.str());
+    }
+  }
+
+  // 5. Boundary gap filling (Sec. 3.2) and a last relaxation for the fans' apexes.
+  t0 = Clock::now();
+  GapFillingResult filled = fillBoundaryGaps(m, pVertex, P, mo.gaps);
+  SpringRelaxOptions fr = ro.relax;
+  fr.maxIterations = mo.finalRelaxIterations;
+  fr.threads = threads;
+  const SpringRelaxResult last = relaxSprings(filled.mesh, fr, progress);
+  report("gap_filling", filled.gaps, t0, &filled.mesh);
+
+  result.V = std::move(filled.mesh.V);
+  result.U = std::move(filled.mesh.U);
+  result.F = std::move(filled.mesh.F);
+
+  // Promises, checked on the output alone.
+  const Eigen::VectorXd strain = edgeStrains(result.V, result.U, uniqueEdges(result.F));
+  const PatternValidity valid = checkPattern(result.U, result.F);
+  if (!valid.valid()) {
+    std::ostringstream s;
+    s << "the multiscale pattern is not a valid cutting pattern (" << valid.flipped << " flipped, "
+      << valid.degenerate << " zero-area triangles" << (valid.overlaps ? ", overlaps itself" : "")
+      << "). Try method 'direct' or another coarse size.";
+    throw FitError(s.str());
+  }
+  if (!(strain.maxCoeff() <= options.maxStrain)) {
+    std::ostringstream s;
+    s << "the multiscale result exceeds the strain limit of " << 100 * options.maxStrain << " % (max "
+      << 100 * strain.maxCoeff() << " % after " << last.iterations
+      << " final relaxation iterations; " << filled.triangulated << " gaps triangulated, " << filled.fanned
+      << " fanned). Allow a larger strain.";
+    throw FitError(s.str());
+  }
+  result.seconds = secondsSince(start);
+  return result;
+}
+
+}  // namespace flatfit

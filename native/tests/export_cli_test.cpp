@@ -1,0 +1,104 @@
+// End-to-end checks of `flatfit export`: files written, units, exit codes and messages.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "flatfit/mesh_io.h"
+#include "test_meshes.h"
+
+namespace flatfit {
+namespace {
+
+struct ExportRun {
+  int status = -1;
+  std::string output;  // stdout and stderr together
+};
+
+ExportRun runCli(const std::string& args) {
+  const std::string cmd = std::string(FLATFIT_CLI) + " " + args + " 2>&1";
+  ExportRun r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  char buf[4096];
+  for (std::size_t n; (n = fread(buf, 1, sizeof buf, pipe)) > 0;) r.output.append(buf, n);
+  const int st = pclose(pipe);
+  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+std::string tempPath(const std::string& name) {
+  return (::testing::TempDir().empty() ? std::string("/tmp/") : ::testing::TempDir()) +
+         "flatfit_export_cli_" + name;
+}
+
+std::string readText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// A 40 x 25 cm flat sheet as a result file in centimetres (M = D).
+std::string sheetResult() {
+  auto sheet = test::grid(8, 5, 40.0);
+  sheet.V.col(1) *= 25.0 / 40.0;
+  const std::string path = tempPath("sheet.obj");
+  writeResultObj(path, sheet.V, sheet.V.leftCols<2>(), sheet.F);
+  return path;
+}
+
+TEST(ExportCli, WritesSvgDxfPdfAtTrueScale) {
+  const std::string obj = sheetResult(), svg = tempPath("a.svg"), dxf = tempPath("a.dxf"),
+                    pdf = tempPath("a.pdf");
+  const ExportRun r = runCli("export " + obj + " --unit-scale 0.01 --svg " + svg + " --dxf " + dxf +
+                             " --pdf " + pdf + " --strain-colours --name front");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("seam line 1300.00 mm"), std::string::npos) << r.output;
+  const std::string s = readText(svg);
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(s, m, std::regex("width=\"([0-9.]+)mm\" height=\"([0-9.]+)mm\"")));
+  // 400 x 250 mm + 10 mm allowance on each side + 10 mm margins; the test rectangle beside it.
+  EXPECT_GE(std::stod(m[1]), 400 + 2 * 10 + 2 * 10 - 1e-6);
+  EXPECT_NE(s.find("<g id=\"front_seam\""), std::string::npos);
+  EXPECT_NE(readText(dxf).find("$INSUNITS"), std::string::npos);
+  EXPECT_EQ(readText(pdf).substr(0, 5), "%PDF-");
+}
+
+TEST(ExportCli, InchesAndTiles) {
+  const std::string obj = sheetResult(), svg = tempPath("b.svg"), pdf = tempPath("b.pdf");
+  const ExportRun r =
+      runCli("export " + obj + " --unit-scale 0.01 --unit in --seam-allowance 0.5 --svg " + svg +
+             " --pdf " + pdf + " --tile letter --grain 90");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("seam allowance 0.5 in"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("grain 90.0 deg"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("x 792.0 pt"), std::string::npos) << r.output;
+  EXPECT_NE(readText(svg).find("in\" height="), std::string::npos);
+}
+
+TEST(ExportCli, RefusesBadInputWithAMessage) {
+  const std::string obj = sheetResult();
+  ExportRun r = runCli("export " + obj);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("nothing to write"), std::string::npos) << r.output;
+  const auto sheet = test::grid(2, 2);
+  const std::string bare = tempPath("bare.obj");
+  writeResultObj(bare, sheet.V, MatrixX2d(), sheet.F);
+  r = runCli("export " + bare + " --svg " + tempPath("bare.svg"));
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("has no pattern"), std::string::npos) << r.output;
+  r = runCli("export " + obj + " --svg " + tempPath("c.svg") + " --grain sideways");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("--grain"), std::string::npos) << r.output;
+  r = runCli("export " + obj + " --svg /nonexistent/dir/x.svg");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.output.find("cannot write"), std::string::npos) << r.output;
+  r = runCli("export " + obj + " --svg " + tempPath("d.svg") + " --unit cm");
+  EXPECT_NE(r.status, 0);
+}
+
+}  // namespace
+}  // namespace flatfit

@@ -1,0 +1,232 @@
+// Multiscale fitting (Sec. 3) and its parts: boundary coarsening (Eq. 9), CVD coarsening, the
+// 1-to-4 split, spring relaxation, gap filling, and the driver's promises checked on its output
+// with the shared metrics. Small samples subdivided once or twice keep it fast.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include <map>
+
+#include "flatfit/boundary_coarsening.h"
+#include "flatfit/closest_point.h"
+#include "flatfit/cvd.h"
+#include "flatfit/gap_filling.h"
+#include "flatfit/metrics.h"
+#include "flatfit/pipeline.h"
+#include "flatfit/refinement.h"
+#include "test_meshes.h"
+
+using namespace flatfit;
+
+namespace {
+
+// Midpoint 1-to-4 subdivision of every triangle (boundary edges included).
+Patch subdivided(const std::string& sample, int times) {
+  MeshData d = readMesh(test::samplePath(sample));
+  for (int k = 0; k < times; ++k) {
+    std::map<std::pair<int, int>, int> mid;
+    std::vector<Eigen::RowVector3d> extra;
+    const int nv = static_cast<int>(d.V.rows());
+    auto at = [&](int a, int b) {
+      const auto key = std::make_pair(std::min(a, b), std::max(a, b));
+      auto it = mid.find(key);
+      if (it != mid.end()) return it->second;
+      extra.push_back(0.5 * (d.V.row(a) + d.V.row(b)));
+      return mid[key] = nv + static_cast<int>(extra.size()) - 1;
+    };
+    MatrixX3i G(4 * d.F.rows(), 3);
+    for (int f = 0; f < d.F.rows(); ++f) {
+      const int a = d.F(f, 0), b = d.F(f, 1), c = d.F(f, 2);
+      const int ab = at(a, b), bc = at(b, c), ca = at(c, a);
+      G.row(4 * f) << a, ab, ca;
+      G.row(4 * f + 1) << ab, b, bc;
+      G.row(4 * f + 2) << ca, bc, c;
+      G.row(4 * f + 3) << ab, bc, ca;
+    }
+    d.V.conservativeResize(nv + static_cast<int>(extra.size()), 3);
+    for (std::size_t i = 0; i < extra.size(); ++i) d.V.row(nv + static_cast<int>(i)) = extra[i];
+    d.F = G;
+  }
+  return makePatch(d.V, d.F);
+}
+
+TEST(BoundaryCoarsening, VerticesOnTheBoundaryInOrderWithinTheAreaBound) {
+  const Patch P = subdivided("garment_tshirt_front_diffavatar.obj", 1);
+  BoundaryCoarseningOptions o;
+  o.targetSegments = 40;
+  const BoundaryCoarseningResult B = coarsenBoundary(P, o);
+  ASSERT_GE(B.vertices.size(), 3u);
+  const auto& loop = P.topology.boundaryLoop;
+  const int l = static_cast<int>(loop.size());
+  long long covered = 0;
+  for (std::size_t k = 0; k < B.vertices.size(); ++k) {
+    EXPECT_EQ(loop[B.loopPositions[k]], B.vertices[k]);
+    covered += (B.loopPositions[(k + 1) % B.vertices.size()] - B.loopPositions[k] + l) % l;
+  }
+  EXPECT_EQ(covered, l);  // once around, in order
+  EXPECT_LE(B.maxDeviationArea, B.areaThreshold * (1 + 1e-12));
+  EXPECT_LE(B.maxSegment, 1.5 * B.segmentLength + 1e-12);
+}
+
+TEST(BoundaryCoarsening, StraightBoundaryGivesTargetLengths) {
+  const test::TriMesh g = test::grid(40, 40);
+  const Patch P = makePatch(g.V, g.F);
+  BoundaryCoarseningOptions o;
+  o.segmentLength = 0.1;
+  const BoundaryCoarseningResult B = coarsenBoundary(P, o);
+  // Along the straight sides the segments are the target length; corners are cut within Eq. 9.
+  EXPECT_GE(B.vertices.size(), 38u);
+  EXPECT_LE(B.maxSegment, 0.1 * std::sqrt(2.0) * 1.01);
+  EXPECT_LE(B.maxDeviationArea, B.areaThreshold);
+  int exact = 0;
+  for (std::size_t k = 0; k < B.vertices.size(); ++k) {
+    const int a = B.vertices[k], b = B.vertices[(k + 1) % B.vertices.size()];
+    exact += std::abs((P.V.row(a) - P.V.row(b)).norm() - 0.1) < 1e-12;
+  }
+  EXPECT_GE(exact, 28);
+}
+
+TEST(Cvd, DualIsADiskWithBoundaryB) {
+  const Patch P = subdivided("garment_tshirt_front_diffavatar.obj", 2);
+  const ClosestPointQuery onP(P.V, P.F);
+  BoundaryCoarseningOptions bo;
+  bo.targetSegments = 30;
+  const BoundaryCoarseningResult B = coarsenBoundary(P, bo);
+  CvdOptions o;
+  o.sites = 300;
+  const CvdResult r = coarsenCvd(P, onP, B.vertices, o);
+  const Patch& Ps = r.coarse;
+  EXPECT_TRUE(checkPatch(Ps.V, Ps.F).ok());
+  EXPECT_LE(r.energy, r.initialEnergy);
+  EXPECT_NEAR(Ps.numVertices(), 300, 30);
+  // Boundary loop = B, in order, at P's exact positions.
+  const auto& loop = Ps.topology.boundaryLoop;
+  ASSERT_EQ(loop.size(), B.vertices.size());
+  int start = 0;
+  while (r.pVertex[Ps.inputIndex[loop[start]]] != B.vertices[0]) ++start;
+  for (std::size_t k = 0; k < loop.size(); ++k) {
+    const int v = loop[(start + k) % loop.size()];
+    EXPECT_EQ(r.pVertex[Ps.inputIndex[v]], B.vertices[k]);
+    EXPECT_EQ(Ps.V.row(v), P.V.row(B.vertices[k]));
+  }
+  // Same orientation as P: the coarse normals agree with P's near them.
+  int agree = 0;
+  for (int f = 0; f < Ps.numFaces(); ++f) {
+    const Eigen::Vector3d a = Ps.V.row(Ps.F(f, 0)), b = Ps.V.row(Ps.F(f, 1)), c = Ps.V.row(Ps.F(f, 2));
+    const Eigen::Vector3d n = (b - a).cross(c - a);
+    agree += n.dot(onP.query((a + b + c) / 3).normal) > 0;
+  }
+  EXPECT_GT(agree, 0.95 * Ps.numFaces());
+}
+
+TEST(Refinement, SplitKeepsStrainsBoundaryAndPattern) {
+  const test::TriMesh g = test::cylinderPiece(6, 6, 1.0, 1.0);
+  const test::TriMesh flat = test::grid(6, 6);
+  PatternMesh m;
+  m.V = g.V;
+  m.U = flat.V.leftCols(2) * 1.02;  // every edge at strain 1/1.02 - 1 ~ -2 % ... roughly
+  m.F = g.F;
+  m.fixed = buildTopology(static_cast<int>(m.V.rows()), m.F).isBoundaryVertex;
+  const PatternMesh s = splitPatternMesh(m);
+  const Topology t0 = buildTopology(static_cast<int>(m.V.rows()), m.F);
+  const Topology t1 = buildTopology(static_cast<int>(s.V.rows()), s.F);
+  EXPECT_EQ(t1.boundaryLoop.size(), t0.boundaryLoop.size());  // boundary edges not split
+  EXPECT_TRUE(checkPatch(s.V, s.F).ok());
+  EXPECT_TRUE(checkPattern(s.U, s.F).valid());
+  EXPECT_GT(s.F.rows(), 3 * m.F.rows());
+  EXPECT_LE(patternMeshMaxStrain(s), patternMeshMaxStrain(m) + 0.02);
+}
+
+TEST(Refinement, SpringRelaxationReachesTheLimitAndKeepsBoundary) {
+  const test::TriMesh flat = test::grid(12, 12);
+  PatternMesh m;
+  m.U = flat.V.leftCols(2);
+  m.V = flat.V;
+  m.F = flat.F;
+  m.fixed = buildTopology(static_cast<int>(m.V.rows()), m.F).isBoundaryVertex;
+  const MatrixX3d before = m.V;
+  for (int v = 0; v < m.V.rows(); ++v)
+    if (!m.fixed[v]) m.V(v, 2) += 0.02 * std::sin(7.0 * v);
+  SpringRelaxOptions o;
+  o.maxStrain = 0.01;
+  o.maxIterations = 2000;
+  const SpringRelaxResult r = relaxSprings(m, o);
+  EXPECT_GT(r.initialMaxStrain, 0.01);
+  EXPECT_TRUE(r.converged);
+  EXPECT_LE(patternMeshMaxStrain(m), 0.01);
+  for (int v = 0; v < m.V.rows(); ++v)
+    if (m.fixed[v]) EXPECT_EQ(m.V.row(v), before.row(v));
+}
+
+TEST(GapFilling, MinimalAreaTriangulationIsMinimal) {
+  // A convex pentagon in a plane: every triangulation has the same area; a non-convex "roof"
+  // polygon has a strictly smaller one, chosen over the fan.
+  std::vector<Eigen::Vector3d> p{{0, 0, 0}, {1, 0.5, 0}, {2, 0.05, 0}, {3, 0.5, 0}, {4, 0, 0}};
+  const auto t = minimalAreaTriangulation(p);
+  ASSERT_EQ(t.size(), 3u);
+  double area = 0;
+  for (const auto& tri : t) area += 0.5 * (p[tri[1]] - p[tri[0]]).cross(p[tri[2]] - p[tri[0]]).norm();
+  double fan = 0;
+  for (int k = 1; k + 1 < 5; ++k) fan += 0.5 * (p[k] - p[0]).cross(p[k + 1] - p[0]).norm();
+  EXPECT_LE(area, fan + 1e-12);
+  for (const auto& tri : t) EXPECT_TRUE(tri[0] < tri[1] && tri[1] < tri[2]);
+}
+
+FitResult multiscaleFit(const Patch& P, double limit) {
+  FitOptions o;
+  o.method = "multiscale";
+  o.maxStrain = limit;
+  o.perturbations = 0;
+  o.multiscale.coarseVertices = 250;
+  o.multiscale.coarsePerturbations = -1;
+  return fit(P, o);
+}
+
+void expectPromises(const Patch& P, const FitResult& r, double limit, bool sameSize = true) {
+  const ClosestPointQuery onP(P.V, P.F);
+  const Metrics m = evaluateResult(P, onP, r.V, r.U, r.F);
+  EXPECT_LE(m.maxStrain, limit);
+  EXPECT_LE(m.boundaryGapOverDiagonal, 1e-9);
+  EXPECT_TRUE(m.pattern.valid());
+  EXPECT_TRUE(checkPatch(r.V, r.F).ok());  // a disk
+  if (sameSize) EXPECT_NEAR(static_cast<double>(r.F.rows()) / P.numFaces(), 1.0, 0.3);
+  EXPECT_LT(m.shape.meanOverDiagonal, 0.01);
+  // Every boundary vertex of P is a boundary vertex of M at P's exact position.
+  const Topology t = buildTopology(static_cast<int>(r.V.rows()), r.F);
+  EXPECT_EQ(t.boundaryLoop.size(), P.topology.boundaryLoop.size());
+}
+
+TEST(Multiscale, GarmentSubdividedAtOneAndFivePercent) {
+  const Patch P = subdivided("garment_tshirt_front_diffavatar.obj", 2);  // ~31k faces
+  for (double limit : {0.01, 0.05}) {
+    SCOPED_TRACE(limit);
+    expectPromises(P, multiscaleFit(P, limit), limit);
+  }
+}
+
+TEST(Multiscale, DevelopableCylinderStaysClose) {
+  const Patch P = test::loadSample("dev_half_cylinder_cgal.obj");
+  const Patch Q = subdivided("dev_half_cylinder_cgal.obj", 2);
+  const FitResult r = multiscaleFit(Q, 0.01);
+  expectPromises(Q, r, 0.01);
+  (void)P;
+}
+
+TEST(Multiscale, AutoPicksBySize) {
+  const test::TriMesh g = test::cylinderPiece(8, 8, 1.0, 1.0);
+  const Patch small = makePatch(g.V, g.F);
+  FitOptions o;
+  o.method = "auto";
+  o.perturbations = 0;
+  const FitResult direct = fit(small, o);
+  EXPECT_EQ(direct.F, small.F);  // direct keeps P's connectivity
+  const test::TriMesh h = test::cylinderPiece(60, 60, 1.0, 1.0);  // 7200 faces
+  const Patch large = makePatch(h.V, h.F);
+  o.multiscale.coarseVertices = 300;
+  o.multiscaleAboveFaces = 5000;
+  const FitResult multi = fit(large, o);  // above the threshold
+  EXPECT_NE(multi.F.rows(), large.F.rows());
+  expectPromises(large, multi, o.maxStrain);
+}
+
+}  // namespace

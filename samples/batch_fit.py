@@ -1,0 +1,175 @@
+"""Fit one object of a .blend file without the user interface.
+
+    blender --background IN.blend --python samples/batch_fit.py -- \
+        --object NAME --max-strain 0.05 --out OUT.blend [--obj OUT.obj] [--report R.json] \
+        [--method auto|direct|multiscale|fl] [--perturbations 10] [--seed 1] \
+        [--keep-original] [--normalised-uv] [--pattern-object]
+
+Runs the add-on's Fit Flattenable (Make Flattenable with --method fl) on the object, exactly as
+the button does (several patches when the mesh has seams or loose parts), prints progress lines,
+then saves OUT.blend and, when asked, the result as an OBJ (file contract: v, vt, f; one `g`
+group per piece when there are several) and a JSON report of the figures.
+
+The add-on is used from Blender's add-ons when installed, otherwise from this repository's
+addon/ folder. Exit status: 0 on success; 1 when the fit fails (the message says why); 2 for a
+bad command line or a missing / non-mesh object. Add --python-exit-code 1 before --python so
+that an unexpected Python error also exits non-zero.
+"""
+
+import argparse
+import json
+import os
+import sys
+import time
+
+import bpy
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+class BatchError(Exception):
+    def __init__(self, message, status=1):
+        super().__init__(message)
+        self.status = status
+
+
+def parse(argv):
+    p = argparse.ArgumentParser(prog="batch_fit.py", description=__doc__.split("\n\n")[0])
+    p.add_argument("--object", required=True, help="name of the mesh object to fit")
+    p.add_argument("--max-strain", type=float, default=0.05,
+                   help="strain limit as a fraction (0.05 = 5 %%)")
+    p.add_argument("--out", required=True, help="the .blend file to save")
+    p.add_argument("--obj", help="also write the result as OBJ (v, vt, f)")
+    p.add_argument("--report", help="also write the figures as JSON")
+    p.add_argument("--method", choices=["auto", "direct", "multiscale", "fl"], default="auto")
+    p.add_argument("--perturbations", type=int, default=None)
+    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--keep-original", action="store_true",
+                   help="write into a new object beside the original")
+    p.add_argument("--normalised-uv", action="store_true", help="UV map in the 0-1 square")
+    p.add_argument("--pattern-object", action="store_true", help="also create the pattern object")
+    args = p.parse_args(argv)
+    if not 0.0 < args.max_strain < 1.0:
+        p.error(f"--max-strain is a fraction between 0 and 1 (0.05 = 5 %), got {args.max_strain}")
+    return args
+
+
+def enable_addon():
+    """The flatfit add-on, enabled (installed copy first, else this repository's addon/)."""
+    import addon_utils
+
+    if not any(m.__name__ == "flatfit" for m in addon_utils.modules()):
+        repo_addon = os.path.join(os.path.dirname(HERE), "addon")
+        if not os.path.isdir(os.path.join(repo_addon, "flatfit")):
+            raise BatchError("the flatfit add-on is neither installed nor next to this script "
+                             f"({repo_addon})", 2)
+        sys.path.insert(0, repo_addon)
+
+    def fail(err):
+        raise BatchError(f"could not enable the flatfit add-on: {err}", 2)
+
+    if not addon_utils.check("flatfit")[1]:
+        addon_utils.enable("flatfit", default_set=False, handle_error=fail)
+    if not hasattr(bpy.types.Scene, "flatfit"):
+        raise BatchError("could not enable the flatfit add-on", 2)
+    return sys.modules["flatfit"]
+
+
+def pick_object(name):
+    obj = bpy.data.objects.get(name)
+    meshes = sorted(o.name for o in bpy.data.objects if o.type == 'MESH')
+    if obj is None:
+        raise BatchError(f"no object named {name!r} in {bpy.data.filepath or 'the file'} "
+                         f"(mesh objects: {', '.join(meshes) or 'none'})", 2)
+    if obj.type != 'MESH':
+        raise BatchError(f"{name!r} is a {obj.type.lower()} object, not a mesh "
+                         f"(mesh objects: {', '.join(meshes) or 'none'})", 2)
+    view_layer = bpy.context.view_layer
+    if view_layer.objects.get(obj.name) is None:
+        raise BatchError(f"{name!r} is not in the active view layer: link it into the scene", 2)
+    if bpy.context.object is not None and bpy.context.object.mode != 'OBJECT':
+        bpy.ops.object.mode_set(mode='OBJECT')
+    for other in view_layer.objects:
+        other.select_set(False)
+    view_layer.objects.active = obj
+    obj.select_set(True)
+    return obj
+
+
+def configure(settings, args):
+    settings.material = 'CUSTOM'
+    settings.max_strain = 100.0 * args.max_strain
+    if args.method != "fl":
+        settings.method = args.method.upper()
+    if args.perturbations is not None:
+        settings.perturbations = args.perturbations
+    if args.seed is not None:
+        settings.seed = args.seed
+    settings.keep_original = args.keep_original
+    settings.uv_mode = 'NORMALISED' if args.normalised_uv else 'TRUE_SCALE'
+    settings.create_pattern = args.pattern_object
+
+
+def write_obj(flatfit, obj, path):
+    """The fitted object as the file contract, in world coordinates, true-scale pattern."""
+    ops = flatfit.operators
+    me = obj.data
+    data = ops.MeshData(obj, me)
+    uv = flatfit.mesh_io.read_uv_per_loop(me, ops.PATTERN_UV).astype(float)
+    corner = uv[data.tri_loops] * float(me.get(ops.PROP_UV_SCALE, 1.0))
+    flatfit.core.write_result_obj(path, data.V, data.F, corner, data.patch_list())
+
+
+def main(argv):
+    args = parse(argv)
+    start = time.perf_counter()
+    flatfit = enable_addon()
+    obj = pick_object(args.object)
+    settings = bpy.context.scene.flatfit
+    configure(settings, args)
+    op = bpy.ops.mesh.flatfit_fl_mesh if args.method == "fl" else bpy.ops.mesh.flatfit_fit
+    print(f"batch_fit: fitting {obj.name} ({len(obj.data.vertices)} vertices, "
+          f"{len(obj.data.polygons)} faces), max strain {100 * args.max_strain:g} %", flush=True)
+    try:
+        result = op()
+    except RuntimeError as err:  # the operator reported an error
+        raise BatchError(f"fitting {obj.name} failed: {str(err).strip()}") from None
+    if result != {'FINISHED'}:
+        raise BatchError(f"fitting {obj.name} did not finish ({', '.join(result)})")
+    fit = settings.last_fit
+    fitted = bpy.data.objects[fit.object_name]
+    print(f"batch_fit: {fitted.name}: max strain {100 * fit.max_strain:.3g} %, "
+          f"mean {100 * fit.mean_strain:.3g} %, E/diagonal {fit.shape_error_over_diagonal:.3g}, "
+          f"{fit.num_patches} patch(es), {fit.seconds:.2f} s", flush=True)
+
+    out = os.path.abspath(args.out)
+    bpy.ops.wm.save_as_mainfile(filepath=out, copy=True)
+    print(f"batch_fit: wrote {out}", flush=True)
+    if args.obj:
+        write_obj(flatfit, fitted, args.obj)
+        print(f"batch_fit: wrote {os.path.abspath(args.obj)}", flush=True)
+    if args.report:
+        report = {
+            "object": fitted.name, "source": fit.source_name, "method": args.method,
+            "strain_limit": fit.strain_limit, "max_strain": fit.max_strain,
+            "mean_strain": fit.mean_strain, "shape_error": fit.shape_error,
+            "shape_error_over_diagonal": fit.shape_error_over_diagonal,
+            "max_distance": fit.max_distance, "boundary_gap": fit.boundary_gap,
+            "patches": list(fitted.data.get(flatfit.operators.PROP_PATCHES, [])),
+            "num_faces": fit.num_faces, "fit_seconds": fit.seconds,
+            "total_seconds": time.perf_counter() - start, "notes": fit.notes,
+            "blend": out, "obj": os.path.abspath(args.obj) if args.obj else None,
+        }
+        with open(args.report, "w", encoding="utf-8") as fh:
+            json.dump(report, fh, indent=2)
+        print(f"batch_fit: wrote {os.path.abspath(args.report)}", flush=True)
+
+
+if __name__ == "__main__":
+    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+    try:
+        main(argv)
+    except BatchError as err:
+        print(f"batch_fit: error: {err}", file=sys.stderr, flush=True)
+        sys.exit(err.status)
+    sys.exit(0)
