@@ -7,6 +7,8 @@
 #   FUZZ_SECONDS=300 scripts/fuzz.sh     # longer
 #   FUZZ_SEED=7 scripts/fuzz.sh          # another exploration (default 1: CI is repeatable)
 # Reproduce a finding: build-fuzz/native/fuzz/<target> build-fuzz/artifacts/<target>-crash-...
+# read_mesh_fuzz covers STL only unless FLATFIT_FUZZ_KNOWN_HANGS=1 (OpenMesh's PLY/OFF readers hang
+# on malformed headers: docs/robustness.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${FUZZ_SECONDS:-30}"
@@ -15,7 +17,7 @@ build=build-fuzz
 targets=(read_obj_fuzz read_mesh_fuzz fit_fuzz)
 command -v clang++ >/dev/null || { echo "fuzz: clang++ not found (scripts/setup.sh installs it)" >&2; exit 2; }
 
-cmake -S . -B "$build" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+cmake -S . -B "$build" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
   -DFLATFIT_BUILD_FUZZ=ON -DFLATFIT_BUILD_TESTS=OFF -DFLATFIT_BUILD_PYTHON=OFF \
   -DFLATFIT_BUILD_BENCH=OFF >/dev/null
 cmake --build "$build" -j"$(nproc)" --target "${targets[@]}"
@@ -27,11 +29,13 @@ mkdir -p "$seeds/read_obj_fuzz" "$seeds/read_mesh_fuzz" "$seeds/fit_fuzz" "$buil
 printf 'v 0 0 0\nv 1 0 0\nv 1 1 0.2\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n' \
   >"$seeds/read_obj_fuzz/square.obj"
 printf 'v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\nf -1 -2 -3\n# c\n' >"$seeds/read_obj_fuzz/quad.obj"
-{ printf '\x00'; printf 'ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n1 1 0.2\n0 1 0\n3 0 1 2\n3 0 2 3\n'; } \
+{ printf '\x01'; printf 'ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n1 1 0.2\n0 1 0\n3 0 1 2\n3 0 2 3\n'; } \
   >"$seeds/read_mesh_fuzz/square.ply"
-{ printf '\x01'; printf 'OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0.2\n0 1 0\n3 0 1 2\n3 0 2 3\n'; } >"$seeds/read_mesh_fuzz/square.off"
-{ printf '\x02'; printf 'solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 1 1 0.2\nendloop\nendfacet\nendsolid s\n'; } \
+{ printf '\x02'; printf 'OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0.2\n0 1 0\n3 0 1 2\n3 0 2 3\n'; } >"$seeds/read_mesh_fuzz/square.off"
+{ printf '\x00'; printf 'solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 1 1 0.2\nendloop\nendfacet\nendsolid s\n'; } \
   >"$seeds/read_mesh_fuzz/tri.stl"
+{ printf '\x00'; head -c 80 /dev/zero; printf '\x01\x00\x00\x00'; head -c 12 /dev/zero; printf '\x00\x00\x00\x00\x00\x00\x00\x00\x00\x00\x00\x00\x00\x00\x80\x3f\x00\x00\x00\x00\x00\x00\x00\x00\x00\x00\x80\x3f\x00\x00\x00\x00\x00\x00'; } \
+  >"$seeds/read_mesh_fuzz/tri_binary.stl"
 printf '\x00\x06\x02\x02\x10\x20\x30\x40\x50\x60\x70\x01\x02\x03\x04\x05\x06\x07\x08\x09' >"$seeds/fit_fuzz/grid"
 printf '\x01\x06\x02\x02\x10\x20\x30\x40\x50\x60\x70\x01\x02\x03\x04\x05\x06\x07\x08\x09' >"$seeds/fit_fuzz/grid_fl"
 printf '\x00\x03\x05\x05\x04\x10\x20\x30\x40\x50\x60\x70\x01\x02\x03\x04\x05\x06\x07\x08\x09\x00\x01\x02\x03' >"$seeds/fit_fuzz/soup"

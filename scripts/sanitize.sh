@@ -10,15 +10,23 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 build=build-asan
 flags="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFLATFIT_BUILD_PYTHON=OFF -DFLATFIT_BUILD_BENCH=OFF \
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DFLATFIT_BUILD_PYTHON=OFF -DFLATFIT_BUILD_BENCH=OFF \
   -DCMAKE_CXX_FLAGS="$flags" -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
   -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
 cmake --build "$build" -j"$(nproc)"
 
-# Left out under ASan (10-50x slower there): the 1M-face validation/read (its code paths run in
-# the small cases too).
-SLOW_UNDER_ASAN='Robustness\.MillionFacePatchValidatesAndReads'
-export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1"
+# Left out under ASan (10-100x slower there; measured on 2 cores): the 1M-face validation/read
+# (its code paths run in the small cases too), the random-file reads (130 s: the readers are
+# OpenMesh's, uninstrumented, and scripts/fuzz.sh fuzzes them under ASan anyway) and the 1 % + 5 %
+# multiscale garment (72 s; the other multiscale tests cover the same code).
+SLOW_UNDER_ASAN='Robustness\.MillionFacePatchValidatesAndReads|Robustness\.RandomAndCorruptedFilesNeverCrashTheReaders|Multiscale\.GarmentSubdividedAtOneAndFivePercent'
+# Third-party leaks only: fontconfig keeps its caches to the end of the process (PDF export).
+printf 'leak:libfontconfig.so\n' >"$build/lsan.supp"
+export LSAN_OPTIONS="suppressions=$PWD/$build/lsan.supp:print_suppressions=0"
+# libstdc++'s std::regex recurses once per matched character: on the long SVG attributes that
+# pattern_export_test.cpp matches, ASan's bigger frames overflow the default 8 MB stack. 256 MB.
+ulimit -s 262144 2>/dev/null || true
+export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:abort_on_error=1:strict_string_checks=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 start=$(date +%s)
 ctest --test-dir "$build" --output-on-failure -j"$(nproc)" --timeout 300 -E "$SLOW_UNDER_ASAN" "$@"

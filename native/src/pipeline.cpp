@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "flatfit/closest_point.h"
+#include "flatfit/finite.h"
 #include "flatfit/metrics.h"
 
 namespace flatfit {
@@ -39,6 +40,15 @@ StageReport measure(const char* name, int iterations, double seconds, const Patc
   for (int b : P.topology.boundaryLoop) s.boundaryGap = std::max(s.boundaryGap, (V.row(b) - P.V.row(b)).norm());
   s.boundaryGap /= P.diagonal();
   return s;
+}
+
+// Guard rail: no NaN or Inf leaves fit() (finite.h names the field).
+FitResult requireFinite(FitResult r) {
+  const std::string bad = firstNonFinite(r);
+  if (!bad.empty())
+    throw FitError("the result contains a non-finite number (" + bad +
+                   "); this is a bug, please report it with the input patch");
+  return r;
 }
 
 void requireValidPattern(const MatrixX2d& U, const MatrixX3i& F, const char* stage) {
@@ -153,7 +163,7 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
               const ClosestPointQuery* target) {
   if (options.method == "multiscale" ||
       (options.method == "auto" && P.numFaces() > options.multiscaleAboveFaces))
-    return fitMultiscale(P, options, callback);
+    return requireFinite(fitMultiscale(P, options, callback));
   if (options.method == "auto") {
     FitOptions direct = options;
     direct.method = "direct";
@@ -225,7 +235,15 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
         std::rethrow_exception(errors[k]);
       } catch (const FitError& e) {
         cr.failure = e.what();
-      }  // anything else (a bug, bad_alloc, ...) propagates to the caller
+      } catch (const Cancelled&) {
+        throw;
+      } catch (const MeshError&) {
+        throw;
+      } catch (const std::runtime_error& e) {
+        // A numerical failure inside a solver (a singular system, a diverging projection) fails
+        // this candidate only, with its message; logic errors, bad_alloc, ... propagate.
+        cr.failure = std::string("a solver failed: ") + e.what();
+      }
       continue;
     }
     cr.ok = true;
@@ -246,7 +264,7 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
   r.angleResidual = winner.angleResidual;
   r.flConverged = winner.flConverged;
   r.seconds = secondsSince(start);
-  return r;
+  return requireFinite(std::move(r));
 }
 
 }  // namespace flatfit

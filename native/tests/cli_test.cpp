@@ -8,30 +8,16 @@
 #include <sys/wait.h>
 
 #include "flatfit/mesh_io.h"
+#include "cli_run.h"
 #include "test_meshes.h"
 
 namespace flatfit {
 namespace {
 
-struct CliRun {
-  int status = -1;
-  std::string output;  // stdout and stderr together
-};
+using test::CliRun;
+using test::runCli;
 
-CliRun runCli(const std::string& args) {
-  const std::string cmd = std::string(FLATFIT_CLI) + " " + args + " 2>&1";
-  CliRun r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  char buf[4096];
-  for (std::size_t n; (n = fread(buf, 1, sizeof buf, pipe)) > 0;) r.output.append(buf, n);
-  const int st = pclose(pipe);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
-
-std::string tempPath(const std::string& name) {
-  return (::testing::TempDir().empty() ? std::string("/tmp/") : ::testing::TempDir()) + "flatfit_cli_" + name;
-}
+std::string tempPath(const std::string& name) { return test::tempPath("flatfit_cli_", name); }
 
 TEST(Cli, CheckAcceptsASample) {
   const CliRun r = runCli("check " + test::samplePath("garment_tshirt_front_diffavatar.obj"));

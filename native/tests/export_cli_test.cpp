@@ -8,31 +8,16 @@
 #include <sstream>
 
 #include "flatfit/mesh_io.h"
+#include "cli_run.h"
 #include "test_meshes.h"
 
 namespace flatfit {
 namespace {
 
-struct ExportRun {
-  int status = -1;
-  std::string output;  // stdout and stderr together
-};
+using test::CliRun;
+using test::runCli;
 
-ExportRun runCli(const std::string& args) {
-  const std::string cmd = std::string(FLATFIT_CLI) + " " + args + " 2>&1";
-  ExportRun r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  char buf[4096];
-  for (std::size_t n; (n = fread(buf, 1, sizeof buf, pipe)) > 0;) r.output.append(buf, n);
-  const int st = pclose(pipe);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
-
-std::string tempPath(const std::string& name) {
-  return (::testing::TempDir().empty() ? std::string("/tmp/") : ::testing::TempDir()) +
-         "flatfit_export_cli_" + name;
-}
+std::string tempPath(const std::string& name) { return test::tempPath("flatfit_export_cli_", name); }
 
 std::string readText(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -53,7 +38,7 @@ std::string sheetResult() {
 TEST(ExportCli, WritesSvgDxfPdfAtTrueScale) {
   const std::string obj = sheetResult(), svg = tempPath("a.svg"), dxf = tempPath("a.dxf"),
                     pdf = tempPath("a.pdf");
-  const ExportRun r = runCli("export " + obj + " --unit-scale 0.01 --svg " + svg + " --dxf " + dxf +
+  const CliRun r = runCli("export " + obj + " --unit-scale 0.01 --svg " + svg + " --dxf " + dxf +
                              " --pdf " + pdf + " --strain-colours --name front");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("seam line 1300.00 mm"), std::string::npos) << r.output;
@@ -69,7 +54,7 @@ TEST(ExportCli, WritesSvgDxfPdfAtTrueScale) {
 
 TEST(ExportCli, InchesAndTiles) {
   const std::string obj = sheetResult(), svg = tempPath("b.svg"), pdf = tempPath("b.pdf");
-  const ExportRun r =
+  const CliRun r =
       runCli("export " + obj + " --unit-scale 0.01 --unit in --seam-allowance 0.5 --svg " + svg +
              " --pdf " + pdf + " --tile letter --grain 90");
   ASSERT_EQ(r.status, 0) << r.output;
@@ -81,7 +66,7 @@ TEST(ExportCli, InchesAndTiles) {
 
 TEST(ExportCli, RefusesBadInputWithAMessage) {
   const std::string obj = sheetResult();
-  ExportRun r = runCli("export " + obj);
+  CliRun r = runCli("export " + obj);
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.output.find("nothing to write"), std::string::npos) << r.output;
   const auto sheet = test::grid(2, 2);

@@ -603,14 +603,11 @@ TEST(Robustness, DISABLED_PlyHeaderWithNulBytesDoesNotCrash) {
   std::remove(path.c_str());
 }
 
-// KNOWN (found by fit_fuzz), kept out of CI: a flat 4 x 2 grid (scale 10) with two vertices
-// moved in the plane so that triangles fold over (valid for checkPatch, which does not look at
-// geometry) makes fit() throw a plain std::runtime_error "fast projection: the constraint
-// system is singular (degenerate mesh)" out of a candidate; pipeline.cpp rethrows every
-// non-FitError (its fit(), the candidate loop), so the caller gets an internal message instead
-// of a FitError. Proposed fix: runCandidate (pipeline.cpp) turns std::runtime_error from a
-// stage into FitError("<stage> failed: ..."), keeping Cancelled and bad_alloc apart.
-TEST(Robustness, DISABLED_FoldedFlatGridGivesAFitError) {
+// Found by fit_fuzz: a flat 4 x 2 grid (scale 10) with two vertices moved in the plane so that
+// triangles fold over (valid for checkPatch, which does not look at geometry) made a solver's
+// std::runtime_error ("the constraint system is singular") escape fit(); a candidate's numerical
+// failure is now a FitError with its message.
+TEST(Robustness, FoldedFlatGridGivesAFitError) {
   TriMesh m = grid(4, 2, 1.0);
   for (int j = 0; j <= 2; ++j)
     for (int i = 0; i <= 4; ++i) m.V.row(j * 5 + i) << 10.0 * i, 10.0 * j, 0.0;
