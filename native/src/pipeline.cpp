@@ -126,8 +126,8 @@ Candidate runCandidate(const Patch& P, const ClosestPointQuery& onP, const Matri
   // only its final pattern has to be a valid cutting pattern.
   // Fitting lets edges well inside the strain band change length freely (the active-set
   // projection, fast_projection.h): much closer fits, but a fit that uses the whole band can
-  // leave a state the relaxation cannot bring to the limit (measured: the shoe toe cap and the
-  // saddle at 5 %). Then the fit is run again with every edge held inside the band, which
+  // leave a state the relaxation cannot bring to the limit (measured: the saddle at 1 % and 5 %).
+  // Then the fit is run again with every edge held inside the band, which
   // stays nearer the pattern's shape and relaxes more easily.
   IsometricFitOptions fitOptions = options.fit;
   PairRelaxOptions relaxOptions = options.relax;
