@@ -123,22 +123,7 @@ def draw(args):
     cam_data.clip_end = 40 * depth + 100.0
     scene.collection.objects.link(cam)
     scene.camera = cam
-    scene.render.engine = 'BLENDER_WORKBENCH'
-    scene.render.resolution_x, scene.render.resolution_y = args.width, args.height
-    scene.render.resolution_percentage = 100
-    scene.render.image_settings.file_format = 'PNG'
-    scene.render.image_settings.color_mode = 'RGB'
-    scene.view_settings.view_transform = 'Standard'
-    shading = scene.display.shading
-    shading.light = 'STUDIO'
-    shading.color_type = 'VERTEX'
-    shading.show_specular_highlight = False
-    if scene.world is None:
-        scene.world = bpy.data.worlds.new("World")
-    scene.world.color = (1.0, 1.0, 1.0)
-    scene.display.render_aa = '8'
-    scene.render.filepath = os.path.abspath(args.out)
-    bpy.ops.render.render(write_still=True)
+    R.render_workbench(bpy, args.width, args.height, args.out)
     print(f"render_view: {args.mode}: wrote {args.out} ({caption})")
 
 

@@ -149,24 +149,12 @@ def main(argv):
     cam.location = ((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2] + 2 * size.max() + 1)
     scene.collection.objects.link(cam)
     scene.camera = cam
-    scene.render.engine = 'BLENDER_WORKBENCH'
-    scene.render.resolution_x, scene.render.resolution_y = args.width, args.height
-    scene.render.resolution_percentage = 100
-    scene.render.image_settings.file_format = 'PNG'
-    scene.render.image_settings.color_mode = 'RGB'
-    scene.view_settings.view_transform = 'Standard'
-    shading = scene.display.shading
-    shading.light = 'STUDIO'
-    shading.color_type = 'VERTEX'
-    shading.show_specular_highlight = False
-    if scene.world is None:
-        scene.world = bpy.data.worlds.new("World")
-    scene.world.color = (1.0, 1.0, 1.0)
-    scene.display.render_aa = '8'
     text.data.materials.append(bpy.data.materials.new("caption"))
     text.data.materials[0].diffuse_color = (0.1, 0.1, 0.1, 1.0)
-    scene.render.filepath = os.path.abspath(args.out)
-    bpy.ops.render.render(write_still=True)
+    sys.path.insert(0, os.path.join(REPO, "scripts"))
+    import render  # scripts/render.py
+
+    render.render_workbench(bpy, args.width, args.height, args.out)
     print(f"render_addon_scene: wrote {args.out}")
 
 

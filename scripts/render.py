@@ -212,9 +212,17 @@ def render(args):
     scene.collection.objects.link(cam)
     scene.camera = cam
 
+    render_workbench(bpy, args.width, args.height, args.out)
+    print(f"render: wrote {args.out}")
+
+
+def render_workbench(bpy, width, height, out):
+    """Renders the scene's camera with Workbench (vertex colours, studio light, white world,
+    8x anti-aliasing) to the PNG `out`."""
+    scene = bpy.context.scene
     scene.render.engine = 'BLENDER_WORKBENCH'
-    scene.render.resolution_x = args.width
-    scene.render.resolution_y = args.height
+    scene.render.resolution_x = width
+    scene.render.resolution_y = height
     scene.render.resolution_percentage = 100
     scene.render.film_transparent = False
     scene.render.image_settings.file_format = 'PNG'
@@ -229,9 +237,8 @@ def render(args):
         scene.world = bpy.data.worlds.new("World")
     scene.world.color = (1.0, 1.0, 1.0)
     scene.display.render_aa = '8'
-    scene.render.filepath = os.path.abspath(args.out)
+    scene.render.filepath = os.path.abspath(out)
     bpy.ops.render.render(write_still=True)
-    print(f"render: wrote {args.out}")
 
 
 def _world_bounds(bpy):
