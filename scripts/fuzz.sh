@@ -6,15 +6,15 @@
 #   scripts/fuzz.sh                      # 30 s per target
 #   FUZZ_SECONDS=300 scripts/fuzz.sh     # longer
 #   FUZZ_SEED=7 scripts/fuzz.sh          # another exploration (default 1: CI is repeatable)
+#   FUZZ_TARGETS="read_mesh_fuzz" FUZZ_BUILD=build-mine scripts/fuzz.sh   # some targets, own folder
 # Reproduce a finding: build-fuzz/native/fuzz/<target> build-fuzz/artifacts/<target>-crash-...
-# read_mesh_fuzz covers STL only unless FLATFIT_FUZZ_KNOWN_HANGS=1 (OpenMesh's PLY/OFF readers hang
-# on malformed headers: docs/robustness.md).
+# read_mesh_fuzz covers STL (OpenMesh's reader) and PLY and OFF (flatfit's own readers).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${FUZZ_SECONDS:-30}"
 seed="${FUZZ_SEED:-1}"
-build=build-fuzz
-targets=(read_obj_fuzz read_mesh_fuzz fit_fuzz)
+build="${FUZZ_BUILD:-build-fuzz}"
+read -ra targets <<<"${FUZZ_TARGETS:-read_obj_fuzz read_mesh_fuzz fit_fuzz}"
 command -v clang++ >/dev/null || { echo "fuzz: clang++ not found (scripts/setup.sh installs it)" >&2; exit 2; }
 
 cmake -S . -B "$build" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
@@ -32,6 +32,22 @@ printf 'v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\nf -1 -2 -3\n# c\n' >"$see
 { printf '\x01'; printf 'ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n1 1 0.2\n0 1 0\n3 0 1 2\n3 0 2 3\n'; } \
   >"$seeds/read_mesh_fuzz/square.ply"
 { printf '\x02'; printf 'OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0.2\n0 1 0\n3 0 1 2\n3 0 2 3\n'; } >"$seeds/read_mesh_fuzz/square.off"
+# Binary PLY both byte orders (float / short coordinates, int / ushort indices), extra properties
+# and elements to skip; OFF variants with comments and colours.
+ply_head() {  # FORMAT COORD_TYPE INDEX_TYPE
+  printf 'ply\nformat %s 1.0\ncomment seed\nelement vertex 4\nproperty %s x\nproperty %s y\nproperty %s z\n' "$1" "$2" "$2" "$2"
+  printf 'property uchar red\nelement face 2\nproperty list uchar %s vertex_indices\nproperty list uchar float uv\nend_header\n' "$3"
+}
+{ printf '\x01'; ply_head binary_little_endian float int
+  printf '\x00\x00\x00\x00\x00\x00\x00\x00\x00\x00\x00\x00\x07\x00\x00\x80\x3f\x00\x00\x00\x00\x00\x00\x00\x00\x07'
+  printf '\x00\x00\x80\x3f\x00\x00\x80\x3f\xcd\xcc\x4c\x3e\x07\x00\x00\x00\x00\x00\x00\x80\x3f\x00\x00\x00\x00\x07'
+  printf '\x03\x00\x00\x00\x00\x01\x00\x00\x00\x02\x00\x00\x00\x01\x00\x00\x80\x3f'
+  printf '\x03\x00\x00\x00\x00\x02\x00\x00\x00\x03\x00\x00\x00\x00'; } >"$seeds/read_mesh_fuzz/square_le.ply"
+{ printf '\x01'; ply_head binary_big_endian short ushort
+  printf '\x00\x00\x00\x00\x00\x00\x07\x00\x01\x00\x00\x00\x00\x07\x00\x01\x00\x01\x00\x01\x07\x00\x00\x00\x01\x00\x00\x07'
+  printf '\x03\x00\x00\x00\x01\x00\x02\x00\x03\x00\x00\x00\x03\x00\x02\x00\x03\x01\x3f\x80\x00\x00'; } >"$seeds/read_mesh_fuzz/square_be.ply"
+{ printf '\x02'; printf '# seed\nCOFF\n4 2 0\n0 0 0 255 0 0\n1 0 0 0 255 0 255\n1 1 0.2 0 0 1\n0 1 0 1 1 1 1\n3 0 1 2 7\n4 0 1 2 3 0.1 0.2 0.3\n'; } \
+  >"$seeds/read_mesh_fuzz/square.coff"
 { printf '\x00'; printf 'solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 1 1 0.2\nendloop\nendfacet\nendsolid s\n'; } \
   >"$seeds/read_mesh_fuzz/tri.stl"
 { printf '\x00'; head -c 80 /dev/zero; printf '\x01\x00\x00\x00'; head -c 12 /dev/zero; printf '\x00\x00\x00\x00\x00\x00\x00\x00\x00\x00\x00\x00\x00\x00\x80\x3f\x00\x00\x00\x00\x00\x00\x00\x00\x00\x00\x80\x3f\x00\x00\x00\x00\x00\x00'; } \

@@ -11,6 +11,9 @@
 #include <sstream>
 #include <sys/stat.h>
 
+#include "flatfit/off_reader.h"
+#include "flatfit/ply_reader.h"
+
 namespace flatfit {
 namespace {
 
@@ -19,12 +22,13 @@ using OpenMesh::FaceHandle;
 using OpenMesh::HalfedgeHandle;
 using OpenMesh::VertexHandle;
 
-// An OpenMesh importer that records the polygon soup as it is in the file, instead of building
+// An OpenMesh importer (STL only) that records the polygon soup as it is in the file, instead of building
 // a half-edge mesh (which would silently drop non-manifold faces before we can report them).
 class SoupImporter : public OpenMesh::IO::BaseImporter {
  public:
   std::vector<Eigen::Vector3d> points;
-  std::vector<std::vector<int>> faces;
+  std::vector<int> corners;
+  std::vector<int> faceStart{0};
 
   VertexHandle add_vertex(const OpenMesh::Vec3f& p) override { return add_vertex(OpenMesh::Vec3d(p)); }
   VertexHandle add_vertex(const OpenMesh::Vec3d& p) override {
@@ -34,10 +38,9 @@ class SoupImporter : public OpenMesh::IO::BaseImporter {
   VertexHandle add_vertex() override { return add_vertex(OpenMesh::Vec3d(0, 0, 0)); }
   HalfedgeHandle add_edge(VertexHandle, VertexHandle) override { return HalfedgeHandle(); }
   FaceHandle add_face(const VHandles& idx) override {
-    std::vector<int> f;
-    for (const auto& vh : idx) f.push_back(vh.idx());
-    faces.push_back(std::move(f));
-    return FaceHandle(static_cast<int>(faces.size()) - 1);
+    for (const auto& vh : idx) corners.push_back(vh.idx());
+    faceStart.push_back(static_cast<int>(corners.size()));
+    return FaceHandle(static_cast<int>(faceStart.size()) - 2);
   }
   FaceHandle add_face(HalfedgeHandle) override { return FaceHandle(); }
   void set_point(VertexHandle vh, const OpenMesh::Vec3f& p) override {
@@ -77,7 +80,7 @@ class SoupImporter : public OpenMesh::IO::BaseImporter {
   void set_status(FaceHandle, const OpenMesh::Attributes::StatusInfo&) override {}
   void add_texture_information(int, std::string) override {}
   size_t n_vertices() const override { return points.size(); }
-  size_t n_faces() const override { return faces.size(); }
+  size_t n_faces() const override { return faceStart.size() - 1; }
   size_t n_edges() const override { return 0; }
 
 };
@@ -94,8 +97,7 @@ std::string extensionOf(const std::string& path) {
 // as float: patterns must keep double precision, or strains recomputed from a result file
 // would carry ~1e-6 of round-off. Handles v, vt and f (v, v/t, v//n, v/t/n, negative indices).
 struct Soup {
-  std::vector<Eigen::Vector3d> points;
-  std::vector<std::vector<int>> faces;
+  PolygonSoup mesh;
   std::vector<Eigen::Vector2d> vertexUV;
   std::vector<char> hasVertexUV;
 };
@@ -103,8 +105,9 @@ struct Soup {
 Soup parseObj(const std::string& path) {
   std::ifstream in(path);
   Soup s;
+  std::vector<Eigen::Vector3d>& points = s.mesh.points;
   std::vector<Eigen::Vector2d> texcoords;
-  std::vector<std::vector<int>> faceTex;
+  std::vector<int> cornerTex;  // texture index per corner, parallel to s.mesh.corners
   std::string line;
   int lineNo = 0;
   auto bad = [&](const std::string& what) {
@@ -124,7 +127,7 @@ Soup parseObj(const std::string& path) {
         p[k] = std::strtod(x[k].c_str(), &end);
         if (end == x[k].c_str() || *end) throw bad("'" + x[k] + "' is not a number");
       }
-      s.points.push_back(p);
+      points.push_back(p);
     } else if (tag == "vt") {
       Eigen::Vector2d t(0, 0);
       if (!(ls >> t[0])) throw bad("a texture coordinate needs a number");
@@ -142,7 +145,7 @@ Soup parseObj(const std::string& path) {
           return -1;  // index 0 is invalid in OBJ: left for validation to report
         };
         const auto slash = corner.find('/');
-        f.push_back(resolve(corner.substr(0, slash), s.points.size()));
+        f.push_back(resolve(corner.substr(0, slash), points.size()));
         int t = -1;
         if (slash != std::string::npos) {
           const auto slash2 = corner.find('/', slash + 1);
@@ -152,30 +155,48 @@ Soup parseObj(const std::string& path) {
         ft.push_back(t);
       }
       if (f.size() < 3) throw bad("a face needs at least three corners");
-      s.faces.push_back(std::move(f));
-      faceTex.push_back(std::move(ft));
+      s.mesh.corners.insert(s.mesh.corners.end(), f.begin(), f.end());
+      s.mesh.faceStart.push_back(static_cast<int>(s.mesh.corners.size()));
+      cornerTex.insert(cornerTex.end(), ft.begin(), ft.end());
     }
   }
   if (in.bad()) throw std::runtime_error("cannot read '" + path + "': I/O error");
-  s.vertexUV.assign(s.points.size(), Eigen::Vector2d(0, 0));
-  s.hasVertexUV.assign(s.points.size(), 0);
-  for (std::size_t f = 0; f < s.faces.size(); ++f)
-    for (std::size_t k = 0; k < s.faces[f].size(); ++k) {
-      const int v = s.faces[f][k], t = faceTex[f][k];
-      if (v >= 0 && v < static_cast<int>(s.points.size()) && t >= 0 && t < static_cast<int>(texcoords.size())) {
-        s.vertexUV[v] = texcoords[t];
-        s.hasVertexUV[v] = 1;
-      }
+  s.vertexUV.assign(points.size(), Eigen::Vector2d(0, 0));
+  s.hasVertexUV.assign(points.size(), 0);
+  for (std::size_t c = 0; c < s.mesh.corners.size(); ++c) {
+    const int v = s.mesh.corners[c], t = cornerTex[c];
+    if (v >= 0 && v < static_cast<int>(points.size()) && t >= 0 && t < static_cast<int>(texcoords.size())) {
+      s.vertexUV[v] = texcoords[t];
+      s.hasVertexUV[v] = 1;
     }
+  }
   return s;
 }
 
-Soup readWithOpenMesh(const std::string& path, const std::string& ext) {
+// STL stays with OpenMesh: its reader merges the per-facet corners into shared vertices, and it
+// neither hung nor crashed on truncated / garbage ASCII and binary files (fuzzed by read_mesh_fuzz).
+Soup readStlWithOpenMesh(const std::string& path) {
   SoupImporter importer;
   OpenMesh::IO::Options opt;
   if (!OpenMesh::IO::IOManager().read(path, importer, opt))
-    throw std::runtime_error("cannot read '" + path + "': the file is not a valid ." + ext + " mesh");
-  return Soup{std::move(importer.points), std::move(importer.faces), {}, {}};
+    throw std::runtime_error("cannot read '" + path + "': the file is not a valid .stl mesh");
+  Soup s;
+  s.mesh.points = std::move(importer.points);
+  s.mesh.corners = std::move(importer.corners);
+  s.mesh.faceStart = std::move(importer.faceStart);
+  return s;
+}
+
+// The whole file, for the PLY and OFF readers (they check every count against its size).
+std::string readFileBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  if (!in || size < 0) throw std::runtime_error("cannot read '" + path + "': I/O error");
+  std::string bytes(static_cast<std::size_t>(size), '\0');
+  in.seekg(0, std::ios::beg);
+  if (size > 0 && !in.read(&bytes[0], size)) throw std::runtime_error("cannot read '" + path + "': I/O error");
+  return bytes;
 }
 
 }  // namespace
@@ -192,38 +213,45 @@ MeshData readMesh(const std::string& path, bool allowPolygons) {
     throw std::runtime_error("cannot read '" + path + "': unknown format '." + ext +
                              "' (flatfit reads .obj, .ply, .off and .stl)");
 
-  const Soup soup = ext == "obj" ? parseObj(path) : readWithOpenMesh(path, ext);
+  Soup soup;
+  if (ext == "obj") soup = parseObj(path);
+  else if (ext == "stl") soup = readStlWithOpenMesh(path);
+  else if (ext == "ply") soup.mesh = readPly(readFileBytes(path), path);
+  else soup.mesh = readOff(readFileBytes(path), path);
+  const PolygonSoup& mesh = soup.mesh;
 
   MeshData m;
-  m.numFileFaces = static_cast<int>(soup.faces.size());
-  m.V.resize(soup.points.size(), 3);
-  for (std::size_t i = 0; i < soup.points.size(); ++i) m.V.row(i) = soup.points[i].transpose();
+  m.numFileFaces = mesh.numFaces();
+  m.V.resize(static_cast<Eigen::Index>(mesh.points.size()), 3);
+  for (std::size_t i = 0; i < mesh.points.size(); ++i) m.V.row(i) = mesh.points[i].transpose();
   std::vector<std::array<int, 3>> tris;
-  for (std::size_t f = 0; f < soup.faces.size(); ++f) {
-    const auto& poly = soup.faces[f];
-    if (poly.size() == 3) {
+  tris.reserve(static_cast<std::size_t>(mesh.numFaces()));
+  for (int f = 0; f < mesh.numFaces(); ++f) {
+    const int* poly = mesh.corners.data() + mesh.faceStart[f];
+    const int n = mesh.faceSize(f);
+    if (n == 3) {
       tris.push_back({poly[0], poly[1], poly[2]});
     } else {
-      m.polygonFaces.push_back(static_cast<int>(f));
-      if (allowPolygons && poly.size() > 3)  // fan triangulation, for callers that asked for it
-        for (std::size_t k = 1; k + 1 < poly.size(); ++k) tris.push_back({poly[0], poly[k], poly[k + 1]});
+      m.polygonFaces.push_back(f);
+      if (allowPolygons && n > 3)  // fan triangulation, for callers that asked for it
+        for (int k = 1; k + 1 < n; ++k) tris.push_back({poly[0], poly[k], poly[k + 1]});
     }
   }
   if (!m.polygonFaces.empty() && !allowPolygons) {
     std::ostringstream s;
     s << "'" << path << "' has " << m.polygonFaces.size()
       << " faces that are not triangles (first: face " << m.polygonFaces[0] << " with "
-      << soup.faces[m.polygonFaces[0]].size()
+      << mesh.faceSize(m.polygonFaces[0])
       << " corners). flatfit needs a triangle mesh: triangulate it first (Blender: Face > "
          "Triangulate Faces, Ctrl+T).";
     throw std::runtime_error(s.str());
   }
-  m.F.resize(tris.size(), 3);
+  m.F.resize(static_cast<Eigen::Index>(tris.size()), 3);
   for (std::size_t f = 0; f < tris.size(); ++f) m.F.row(f) << tris[f][0], tris[f][1], tris[f][2];
-  if (!soup.points.empty() && !soup.hasVertexUV.empty() &&
+  if (!mesh.points.empty() && !soup.hasVertexUV.empty() &&
       std::all_of(soup.hasVertexUV.begin(), soup.hasVertexUV.end(), [](char c) { return c; })) {
-    m.U.resize(soup.points.size(), 2);
-    for (std::size_t i = 0; i < soup.points.size(); ++i) m.U.row(i) = soup.vertexUV[i].transpose();
+    m.U.resize(static_cast<Eigen::Index>(mesh.points.size()), 2);
+    for (std::size_t i = 0; i < mesh.points.size(); ++i) m.U.row(i) = soup.vertexUV[i].transpose();
   }
   return m;
 }

@@ -426,12 +426,6 @@ std::vector<std::pair<std::string, std::string>> validFiles() {
   return out;
 }
 
-// Where the PLY header ends (just after "end_header\n"); 0 when there is none.
-std::size_t plyHeaderEnd(const std::string& bytes) {
-  const auto at = bytes.find("end_header\n");
-  return at == std::string::npos ? 0 : at + 11;
-}
-
 struct ReadTally {
   int files = 0, read = 0, validPatch = 0, refused = 0;
   std::string firstMessage;
@@ -474,10 +468,8 @@ TEST(Robustness, TruncatedFilesNeverCrashTheReaders) {
     ReadTally t;
     const std::string path = tempFile("trunc." + ext);
     const std::size_t step = std::max<std::size_t>(1, bytes.size() / 60);
-    // KNOWN HANG (docs/robustness.md): a PLY header without its end_header line sends OpenMesh
-    // 9.0's PLY reader into an endless loop, so those cuts are left to the DISABLED_ test below.
-    const std::size_t from = ext == "ply" ? plyHeaderEnd(bytes) : 0;
-    for (std::size_t n = from; n <= bytes.size(); n += step) {
+    // Every cut, the PLY header's too (OpenMesh's PLY reader hung on those: docs/robustness.md).
+    for (std::size_t n = 0; n <= bytes.size(); n += step) {
       writeAll(path, bytes.substr(0, n));
       readOne(path, t);
     }
@@ -518,8 +510,7 @@ TEST(Robustness, RandomAndCorruptedFilesNeverCrashTheReaders) {
     const std::string path = tempFile("flip." + ext);
     for (int k = 0; k < 40; ++k) {
       std::string bytes = valid;
-      const std::size_t keep = ext == "ply" ? plyHeaderEnd(valid) : 0;  // the KNOWN HANG again
-      for (int j = 0; j < 4; ++j) bytes[keep + rng() % (bytes.size() - keep)] = static_cast<char>(rng());
+      for (int j = 0; j < 4; ++j) bytes[rng() % bytes.size()] = static_cast<char>(rng());
       writeAll(path, bytes);
       readOne(path, t);
     }
@@ -528,7 +519,8 @@ TEST(Robustness, RandomAndCorruptedFilesNeverCrashTheReaders) {
   }
   // Hand-made nasties: huge counts in headers, NaN text, index overflow.
   const std::pair<const char*, const char*> nasty[] = {
-      // (OFF counts of 2e9 vertices or faces: the KNOWN HANG below, not in this list.)
+      {"off", "OFF\n2000000000 2000000000 0\n0 0 0\n"},
+      {"off", "OFF\n3 2000000000 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"},
       {"ply", "ply\nformat ascii 1.0\nelement vertex 2000000000\nproperty float x\nproperty float y\n"
               "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n"},
       {"ply", "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
@@ -551,36 +543,34 @@ TEST(Robustness, RandomAndCorruptedFilesNeverCrashTheReaders) {
     readOne(path, t);
     std::remove(path.c_str());
   }
-  row("hand-made nasties (PLY vertex count 2e9, missing binary body, NaN/Inf/1e400 text, index "
-      "overflow, bad vt refs)",
+  row("hand-made nasties (PLY vertex count 2e9, OFF counts 2e9, missing binary body, NaN/Inf/1e400 "
+      "text, index overflow, bad vt refs)",
       tallyText(t));
 }
 
-// KNOWN HANG, kept out of CI (run it with --gtest_also_run_disabled_tests): a .ply file whose
-// header has no end_header line, e.g. the 20 bytes "ply\nformat ascii 1.0", makes
-// readMesh -> readWithOpenMesh (native/src/mesh_io.cpp) -> OpenMesh::IO::IOManager::read ->
-// _PLYReader_::can_u_read (OpenMesh 9.0) loop forever, printing "Unsupported keyword : format".
-// Any truncated PLY download hangs the CLI, the add-on and the Python module this way. Proposed
-// fix (mesh_io.cpp): before calling OpenMesh on a .ply, read the header lines and throw
-// "the PLY header is incomplete (no end_header line)" when end_header is missing.
-TEST(Robustness, DISABLED_TruncatedPlyHeaderDoesNotHang) {
+// Found by read_mesh_fuzz when PLY went through OpenMesh 9.0 (docs/robustness.md, problem 1): a
+// .ply whose header has no end_header line, e.g. the 20 bytes "ply\nformat ascii 1.0" (any
+// truncated PLY download), made _PLYReader_::can_u_read loop for ever. FIXED: PLY is read by
+// flatfit's own reader (native/src/ply_reader.cpp), which says "no end_header line".
+TEST(Robustness, TruncatedPlyHeaderDoesNotHang) {
   const std::string path = tempFile("hang.ply");
   writeAll(path, "ply\nformat ascii 1.0");
-  EXPECT_THROW(readMesh(path), std::runtime_error);
+  try {
+    readMesh(path);
+    ADD_FAILURE() << "read without complaint";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("no end_header line"), std::string::npos) << e.what();
+  }
   std::remove(path.c_str());
 }
 
-// KNOWN HANG + memory blow-up, kept out of CI: an OFF header that promises more vertices (or
-// faces: "OFF\n3 2000000000 0\n..." too) than the file holds, e.g.
-// "OFF\n2000000000 2000000000 0\n0 0 0\n", makes OpenMesh 9.0's OFF reader call
-// add_vertex 2e9 times past the end of the file; readWithOpenMesh's SoupImporter
-// (native/src/mesh_io.cpp) stores each one: 1 GB after 20 s, ~48 GB at the end. Proposed fix
-// (mesh_io.cpp): SoupImporter::add_vertex / add_face throw "the file promises more vertices
-// than it holds" once points.size() (faces.size()) exceeds the file's size in bytes / 6.
-// The same happens to a file that is only the magic word: "OFF" (3 bytes, found by
-// read_mesh_fuzz) runs for ever, 1 GB after 20 s.
-TEST(Robustness, DISABLED_OffHeaderWithHugeVertexCountDoesNotHang) {
-  for (const char* text : {"OFF\n2000000000 2000000000 0\n0 0 0\n", "OFF"}) {
+// Problem 3: an OFF header that promises more vertices (or faces) than the file holds, e.g.
+// "OFF\n2000000000 2000000000 0\n0 0 0\n", made OpenMesh 9.0's OFF reader add 2e9 vertices past
+// the end of the file (1 GB after 20 s); the 3 bytes "OFF" ran for ever. FIXED: flatfit's OFF
+// reader (native/src/off_reader.cpp) checks the counts against the file size before allocating.
+TEST(Robustness, OffHeaderWithHugeVertexCountDoesNotHang) {
+  for (const char* text : {"OFF\n2000000000 2000000000 0\n0 0 0\n", "OFF\n3 2000000000 0\n0 0 0\n1 0 0\n0 1 0\n",
+                           "OFF"}) {
     const std::string path = tempFile("hang.off");
     writeAll(path, text);
     EXPECT_THROW(readMesh(path), std::runtime_error) << text;
@@ -588,18 +578,22 @@ TEST(Robustness, DISABLED_OffHeaderWithHugeVertexCountDoesNotHang) {
   }
 }
 
-// KNOWN CRASH (found by read_mesh_fuzz), kept out of CI: a PLY header line with NUL bytes in
-// it is a SEGV in OpenMesh 9.0's _PLYReader_::can_u_read, reached from readWithOpenMesh
-// (native/src/mesh_io.cpp, IOManager().read). Same proposed fix as the hang above: check the
-// header's lines (printable, known keywords, end_header) before OpenMesh sees the file.
-TEST(Robustness, DISABLED_PlyHeaderWithNulBytesDoesNotCrash) {
+// Problem 2: a PLY header line with NUL bytes in it was a SEGV in OpenMesh 9.0's
+// _PLYReader_::can_u_read. FIXED: flatfit's PLY reader refuses control bytes in the header and
+// says where ("line 3: the header has a NUL byte at byte 22").
+TEST(Robustness, PlyHeaderWithNulBytesDoesNotCrash) {
   const std::string path = tempFile("crash.ply");
   writeAll(path, std::string("ply\nformat ascii 1.0\ne\0\0\0\0nt vertex 4\nproperty float x\n"
                              "property float y\nproperty float z\nelement face 2\n"
                              "property list uchar int vertex_indices\nend_header\n"
                              "0 0 0\n1 0 0\n1 1 0.2\n0 1 0\n3 0 1 2\n3 0 2 3\n",
                              180));
-  EXPECT_THROW(readMesh(path), std::runtime_error);
+  try {
+    readMesh(path);
+    ADD_FAILURE() << "read without complaint";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("line 3: the header has a NUL byte"), std::string::npos) << e.what();
+  }
   std::remove(path.c_str());
 }
 

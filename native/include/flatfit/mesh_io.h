@@ -1,4 +1,5 @@
-// Reading meshes (OBJ, PLY, OFF, STL through OpenMesh's readers) and writing results (OBJ).
+// Reading meshes (OBJ, PLY, OFF with flatfit's own parsers; STL through OpenMesh's reader) and
+// writing results (OBJ).
 //
 // Reading keeps the raw polygon soup: no face is dropped or repaired, so that validation
 // (mesh.h) sees exactly what is in the file. Polygons with more than three corners are kept in
@@ -15,6 +16,16 @@
 
 namespace flatfit {
 
+// A polygon soup as it is in a file: what the format readers (ply_reader.h, off_reader.h) return
+// and readMesh turns into MeshData. Face f is corners[faceStart[f] .. faceStart[f + 1]).
+struct PolygonSoup {
+  std::vector<Eigen::Vector3d> points;  // #V, file order
+  std::vector<int> corners;             // vertex indices of all faces, face after face
+  std::vector<int> faceStart{0};        // #F + 1 offsets into corners
+  int numFaces() const { return static_cast<int>(faceStart.size()) - 1; }
+  int faceSize(int f) const { return faceStart[f + 1] - faceStart[f]; }
+};
+
 struct MeshData {
   MatrixX3d V;                    // #V by 3
   MatrixX3i F;                    // #F by 3 (triangles only; see polygonSizes)
@@ -25,7 +36,9 @@ struct MeshData {
 };
 
 // Throws std::runtime_error with a clear message when the file is missing, unreadable, of an
-// unknown format, or holds polygons with more than three corners (unless allowPolygons).
+// unknown format, malformed (the message says what and where: line or byte offset), or holds
+// polygons with more than three corners (unless allowPolygons). NaN / Inf coordinates are passed
+// on as they are: validation (checkPatch) names them.
 MeshData readMesh(const std::string& path, bool allowPolygons = false);
 
 // Writes M and D per the file contract; throws std::runtime_error when the file can't be written.
