@@ -179,7 +179,13 @@ FIT_METHODS = ("fl", "direct", "multiscale", "auto")
 
 class FitError(RuntimeError):
     """The fit ran but its result cannot meet its promises (strain limit unreachable, pattern
-    overlap, FL processing did not converge). The message says what to change."""
+    overlap, FL processing did not converge). The message says what to change. `best_effort`:
+    where only the strain limit was missed, the closest valid result reached (a FitResult whose
+    max strain is OVER the limit); None otherwise."""
+
+    def __init__(self, message, best_effort=None):
+        super().__init__(message)
+        self.best_effort = best_effort
 
 
 class Cancelled(RuntimeError):
@@ -323,10 +329,15 @@ def fit_patch(V, F, progress=None, **options) -> FitResult:
             vertices=np.asarray(vertices, dtype=np.int64).reshape(-1),
             faces=np.asarray(faces, dtype=np.int64).reshape(-1), stats={})) from err
     except nat.FitError as err:
-        raise FitError(str(err)) from err
+        best = getattr(err, "best_effort", None)
+        raise FitError(str(err), _fit_result(best, options) if best else None) from err
     if callback_error:  # raised on the very last report, after the work was done
         raise callback_error[0]
+    return _fit_result(out, options)
 
+
+def _fit_result(out, options) -> "FitResult":
+    """The native fit's dict as a FitResult."""
     return FitResult(
         V=np.asarray(out["V"], dtype=np.float64),
         U=np.asarray(out["U"], dtype=np.float64),

@@ -92,6 +92,7 @@ int runMetrics(const std::string& patchPath, const std::string& resultPath) {
 struct FitArgs {
   std::string input, output, report, svg;
   bool quiet = false;
+  bool keepBest = false;  // on a missed strain limit, write the closest valid result anyway
   FitOptions options;
 };
 
@@ -101,22 +102,8 @@ json stageJson(const StageReport& s) {
           {"boundary_gap_over_diagonal", s.boundaryGap}};
 }
 
-int runFit(const FitArgs& a) {
-  const Patch P = readPatch(a.input);
-  ProgressCallback progress;
-  if (!a.quiet) {
-    std::string last;
-    progress = [last](const ProgressInfo& info) mutable {
-      const std::string now = info.stage + " " + std::to_string(info.candidate);
-      if (now != last)
-        std::fprintf(stderr, "flatfit: candidate %d/%d: %s\n", info.candidate + 1, info.candidates,
-                     info.stage.c_str());
-      last = now;
-      return true;
-    };
-  }
-  const FitResult r = fit(P, a.options, progress);
-
+// Writes a fit's OBJ, optional SVG and report. `limitMet` is false for a --keep-best result.
+void writeFit(const FitArgs& a, const Patch& P, const FitResult& r, bool limitMet) {
   // The promise is checked on what is written: metrics are recomputed from the output arrays
   // (written with 17 significant digits, so the file holds exactly these numbers).
   const ClosestPointQuery onP(P.V, P.F);
@@ -134,18 +121,21 @@ int runFit(const FitArgs& a) {
       {"output", a.output},
       {"method", a.options.method},
       {"max_strain_limit", a.options.method == "fl" ? 0.0 : a.options.maxStrain},
+      {"strain_limit_met", limitMet},
       {"fl_angle_residual", r.angleResidual},
       {"fl_converged", r.flConverged},
       {"seconds", r.seconds},
       {"stages", json::array()},
       {"best_candidate", r.bestCandidate},
+      {"fl_mesh_won", r.flMeshWon},
       {"candidates", json::array()},
       {"metrics", metricsJson(m)},
   };
   for (const auto& s : r.stages) report["stages"].push_back(stageJson(s));
   for (const auto& c : r.candidates)
     report["candidates"].push_back({{"index", c.index}, {"ok", c.ok}, {"shape_error_over_diagonal", c.error},
-                                    {"max_strain", c.maxStrain}, {"failure", c.failure}});
+                                    {"max_strain", c.maxStrain}, {"failure", c.failure},
+                                    {"fl_shape_error_over_diagonal", c.flError}});
   if (!a.report.empty()) {
     std::ofstream out(a.report);
     if (!out) throw std::runtime_error("cannot write '" + a.report + "'");
@@ -154,6 +144,37 @@ int runFit(const FitArgs& a) {
   std::printf("%s: %d faces, max strain %.4g %%, mean %.4g %%, E/diagonal %.4g, boundary gap %.3g, %.2f s\n",
               a.output.c_str(), m.numFaces, 100 * m.maxStrain, 100 * m.meanStrain,
               m.shape.meanOverDiagonal, m.boundaryGap, r.seconds);
+}
+
+int runFit(const FitArgs& a) {
+  const Patch P = readPatch(a.input);
+  ProgressCallback progress;
+  if (!a.quiet) {
+    std::string last;
+    progress = [last](const ProgressInfo& info) mutable {
+      const std::string now = info.stage + " " + std::to_string(info.candidate);
+      if (now != last)
+        std::fprintf(stderr, "flatfit: candidate %d/%d: %s\n", info.candidate + 1, info.candidates,
+                     info.stage.c_str());
+      last = now;
+      return true;
+    };
+  }
+  try {
+    writeFit(a, P, fit(P, a.options, progress), true);
+  } catch (const FitError& e) {
+    if (!e.bestEffort) throw;
+    if (!a.keepBest) {
+      std::ostringstream s;
+      s << e.what() << " The closest valid result reached has a max strain of "
+        << 100 * e.bestEffort->stages.back().maxStrain << " %; rerun with --keep-best to write it.";
+      throw FitError(s.str());
+    }
+    std::fprintf(stderr, "flatfit: fit failed: %s\nflatfit: --keep-best: writing the closest valid "
+                 "result, which is OVER the strain limit\n", e.what());
+    writeFit(a, P, *e.bestEffort, false);
+    return kExitInvalid;
+  }
   return 0;
 }
 
@@ -260,6 +281,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   fitCmd->add_option("--threads", fa.options.threads, "worker threads (0 = all cores)")->capture_default_str();
   fitCmd->add_flag("-q,--quiet", fa.quiet, "no progress lines on stderr");
+  fitCmd->add_flag("--keep-best", fa.keepBest,
+                   "if the strain limit cannot be met, still write the closest valid result (exit code 1)");
 
   ExportArgs ea;
   auto* exportCmd = app.add_subcommand("export", "write a result's pattern for cutting: SVG, DXF (R12), PDF at 1:1");

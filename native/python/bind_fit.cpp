@@ -59,6 +59,32 @@ py::dict metricsDict(const Metrics& m) {
   return d;
 }
 
+// The fit() return value: M, D, faces, stages and the metrics recomputed from the result.
+py::dict resultDict(const Patch& P, const FitResult& r, const Metrics& metrics) {
+  py::dict out;
+  out["V"] = r.V;
+  out["U"] = r.U;
+  out["F"] = r.F;
+  out["input_index"] = P.inputIndex;
+  out["angle_residual"] = r.angleResidual;
+  out["seconds"] = r.seconds;
+  out["fl_mesh_won"] = r.flMeshWon;
+  py::list stages;
+  for (const auto& s : r.stages) {
+    py::dict st;
+    st["name"] = s.name;
+    st["iterations"] = s.iterations;
+    st["seconds"] = s.seconds;
+    st["shape_error_over_diagonal"] = s.error;
+    st["max_strain"] = s.maxStrain;
+    st["mean_strain"] = s.meanStrain;
+    stages.append(st);
+  }
+  out["stages"] = stages;
+  out["metrics"] = metricsDict(metrics);
+  return out;
+}
+
 }  // namespace
 
 void bind_fit(py::module_& m) {
@@ -94,34 +120,27 @@ void bind_fit(py::module_& m) {
         Patch P;
         FitResult r;
         Metrics metrics;
+        std::string failure;  // a missed limit with a closest valid result: r is that result
         {
           py::gil_scoped_release release;
           P = makePatch(V, F);
-          r = fit(P, o, callback);
+          try {
+            r = fit(P, o, callback);
+          } catch (const FitError& e) {
+            if (!e.bestEffort) throw;
+            failure = e.what();
+            r = *e.bestEffort;
+          }
           const ClosestPointQuery onP(P.V, P.F);
           metrics = evaluateResult(P, onP, r.V, r.U, r.F);
         }
-        py::dict out;
-        out["V"] = r.V;
-        out["U"] = r.U;
-        out["F"] = r.F;
-        out["input_index"] = P.inputIndex;
-        out["angle_residual"] = r.angleResidual;
-        out["seconds"] = r.seconds;
-        py::list stages;
-        for (const auto& s : r.stages) {
-          py::dict st;
-          st["name"] = s.name;
-          st["iterations"] = s.iterations;
-          st["seconds"] = s.seconds;
-          st["shape_error_over_diagonal"] = s.error;
-          st["max_strain"] = s.maxStrain;
-          st["mean_strain"] = s.meanStrain;
-          stages.append(st);
-        }
-        out["stages"] = stages;
-        out["metrics"] = metricsDict(metrics);
-        return out;
+        py::dict out = resultDict(P, r, metrics);
+        if (failure.empty()) return out;
+        // FitError(message) with .best_effort: the closest valid result, over the limit.
+        py::object error = py::reinterpret_borrow<py::object>(fitError.ptr())(failure);
+        error.attr("best_effort") = out;
+        PyErr_SetObject(fitError.ptr(), error.ptr());
+        throw py::error_already_set();
       },
       py::arg("V"), py::arg("F"), py::arg("options") = py::dict(), py::arg("progress") = nullptr,
       "Fits a strain-controlled flattenable mesh to the patch (V, F). options: method ('fl' or "
@@ -130,7 +149,8 @@ void bind_fit(py::module_& m) {
       "fraction, candidate, candidates) -> bool, False cancels (raises Cancelled). Returns V, U, F "
       "(compact: rows follow input_index), stages and metrics recomputed from the result. Raises "
       "MeshError (message, problem, vertices, faces) for a bad patch, FitError when the result "
-      "cannot meet its promises.");
+      "cannot meet its promises; where only the strain limit was missed, its best_effort holds "
+      "the closest valid result (the same dict, over the limit).");
 
   m.def(
       "metrics",

@@ -55,10 +55,27 @@ struct FastProjection::Impl {
   };
   std::vector<Pair> pairs;  // edge pairs sharing a vertex, e > f
   // All edges constrained: the pattern of A never changes, so its slots are found once.
-  Eigen::SparseMatrix<double> A;
+  using Solver = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper, Eigen::NaturalOrdering<int>>;
+  Eigen::SparseMatrix<double> A;  // upper triangle, in elimination order
   std::vector<int> diagonalSlot, pairSlot;
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
+  Solver solver;
   bool analysed = false;
+  // A fill-reducing (AMD) order of all edges, computed once; an active subset is numbered in the
+  // order it induces, so its systems need no ordering of their own (the fill of an induced order
+  // on a subgraph is at most that of the whole graph's order).
+  std::vector<int> elimination;  // position -> edge
+
+  void buildOrder() {
+    const int ne = static_cast<int>(edges.rows());
+    std::vector<Eigen::Triplet<double>> t;
+    for (int e = 0; e < ne; ++e) t.emplace_back(e, e, 1.0);
+    for (const Pair& p : pairs) t.emplace_back(p.e, p.f, 1.0);
+    Eigen::SparseMatrix<double> pattern(ne, ne);
+    pattern.setFromTriplets(t.begin(), t.end());
+    Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> order;  // position -> edge
+    Eigen::AMDOrdering<int>()(pattern, order);
+    elimination.assign(order.indices().data(), order.indices().data() + ne);
+  }
 
   void buildPairs() {
     std::vector<std::vector<std::pair<int, double>>> incident(numVertices);  // (edge, s_e(v))
@@ -76,13 +93,19 @@ struct FastProjection::Impl {
     return (inverseMass[edges(e, 0)] + inverseMass[edges(e, 1)]) * g.row(e).squaredNorm();
   }
 
-  // lambda = A^-1 C over all edges; the factorisation reuses the pattern analysed once.
+  // lambda = A^-1 C over all edges (numbered in the order of `elimination`); the factorisation
+  // reuses the pattern analysed once.
   Eigen::VectorXd solveAll(const Eigen::MatrixX3d& g, const Eigen::VectorXd& C) {
     const int ne = static_cast<int>(edges.rows());
+    std::vector<int> position(ne);
+    for (int k = 0; k < ne; ++k) position[elimination[k]] = k;
     if (!analysed) {
       std::vector<Eigen::Triplet<double>> t;
       for (int e = 0; e < ne; ++e) t.emplace_back(e, e, 1.0);
-      for (const Pair& p : pairs) t.emplace_back(p.e, p.f, 1.0);
+      for (const Pair& p : pairs) {
+        const int a = position[p.e], b = position[p.f];
+        t.emplace_back(std::min(a, b), std::max(a, b), 1.0);
+      }
       A.resize(ne, ne);
       A.setFromTriplets(t.begin(), t.end());
       A.makeCompressed();
@@ -92,9 +115,12 @@ struct FastProjection::Impl {
                                                  inner + A.outerIndexPtr()[col + 1], row) - inner);
       };
       diagonalSlot.resize(ne);
-      for (int e = 0; e < ne; ++e) diagonalSlot[e] = slot(e, e);
+      for (int e = 0; e < ne; ++e) diagonalSlot[e] = slot(position[e], position[e]);
       pairSlot.resize(pairs.size());
-      for (std::size_t k = 0; k < pairs.size(); ++k) pairSlot[k] = slot(pairs[k].e, pairs[k].f);
+      for (std::size_t k = 0; k < pairs.size(); ++k) {
+        const int a = position[pairs[k].e], b = position[pairs[k].f];
+        pairSlot[k] = slot(std::min(a, b), std::max(a, b));
+      }
       solver.analyzePattern(A);
       analysed = true;
     }
@@ -105,11 +131,17 @@ struct FastProjection::Impl {
     solver.factorize(A);
     if (solver.info() != Eigen::Success)
       throw std::runtime_error("fast projection: the constraint system is singular (degenerate mesh)");
-    return solver.solve(C);
+    Eigen::VectorXd CS(ne);
+    for (int e = 0; e < ne; ++e) CS[position[e]] = C[e];
+    const Eigen::VectorXd lambdaS = solver.solve(CS);
+    Eigen::VectorXd lambda(ne);
+    for (int e = 0; e < ne; ++e) lambda[e] = lambdaS[position[e]];
+    return lambda;
   }
 
-  // lambda = A_SS^-1 C_S over the active edges S (column[e] >= 0), zero elsewhere. S changes
-  // from one iteration to the next, so its (small) system is analysed each time.
+  // lambda = A_SS^-1 C_S over the active edges S (column[e] >= 0, numbered in the order of
+  // `elimination`), zero elsewhere. S changes from one iteration to the next, so its system's
+  // (cheap) symbolic analysis is redone each time; the ordering is not.
   Eigen::VectorXd solveActive(const Eigen::MatrixX3d& g, const Eigen::VectorXd& C,
                               const std::vector<int>& column, int na) {
     const int ne = static_cast<int>(edges.rows());
@@ -122,12 +154,14 @@ struct FastProjection::Impl {
         t.emplace_back(column[e], column[e], diagonal(g, e));
         CS[column[e]] = C[e];
       }
-    for (const Pair& p : pairs)
-      if (column[p.e] >= 0 && column[p.f] >= 0)
-        t.emplace_back(column[p.e], column[p.f], p.sign * g.row(p.e).dot(g.row(p.f)));
+    for (const Pair& p : pairs) {
+      const int a = column[p.e], b = column[p.f];
+      if (a >= 0 && b >= 0)
+        t.emplace_back(std::min(a, b), std::max(a, b), p.sign * g.row(p.e).dot(g.row(p.f)));
+    }
     Eigen::SparseMatrix<double> AS(na, na);
     AS.setFromTriplets(t.begin(), t.end());
-    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> s(AS);
+    const Solver s(AS);
     if (s.info() != Eigen::Success)
       throw std::runtime_error("fast projection: the constraint system is singular (degenerate mesh)");
     const Eigen::VectorXd lambdaS = s.solve(CS);
@@ -152,6 +186,7 @@ FastProjection::FastProjection(int numVertices, MatrixX2i edges, Eigen::VectorXd
   impl_->rest = std::move(restLengths);
   impl_->inverseMass = std::move(inverseMass);
   impl_->buildPairs();
+  impl_->buildOrder();
 }
 
 FastProjection::~FastProjection() = default;
@@ -174,7 +209,7 @@ FastProjection::Outcome FastProjection::project(MatrixX3d& X, double tolerance, 
   MatrixX3d step(X.rows(), 3);
   while (out.maxStrain > tolerance && out.iterations < maxIterations) {
     int na = 0;
-    for (int e = 0; e < ne; ++e) {
+    for (int e : d.elimination) {
       const Eigen::RowVector3d edge = X.row(E(e, 0)) - X.row(E(e, 1));
       const double len = edge.norm();
       const bool active = allEdges || std::abs(len / d.rest[e] - 1) > freeFraction * tolerance;

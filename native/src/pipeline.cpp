@@ -69,7 +69,54 @@ struct Candidate {
   std::vector<StageReport> stages;
   double angleResidual = 0;
   bool flConverged = false;
+  std::string overLimit;         // set when V, U are valid but over the strain limit: why
+  std::exception_ptr fitFailed;  // method direct: fitting or relaxation threw (V, U empty)
+  // Method direct: the candidate's FL mesh and pattern when they are a valid result (FL
+  // converged, pattern valid, boundary on P): strain <= 1e-6, within any limit.
+  bool hasFl = false;
+  MatrixX3d flV;
+  MatrixX2d flU;
+  std::size_t flStages = 0;  // stages[0 .. flStages) produced it; stages[flStages - 1] measures it
 };
+
+// Method "direct" after the FL stage: fitting of (M0, D0) onto P, relaxation to the limit; sets
+// c.V, c.U (and c.overLimit when the limit was missed) or throws FitError.
+void fitAndRelax(const Patch& P, const ClosestPointQuery& onP, const MatrixX3d& V0,
+                 const MatrixX2d& U0, const FitOptions& options, const Progress& progress,
+                 Candidate& c) {
+  // Method "direct" uses D0 for its edge lengths and re-lays the pattern during relaxation, so
+  // only its final pattern has to be a valid cutting pattern.
+  // Fitting lets edges well inside the strain band change length freely (the active-set
+  // projection, fast_projection.h): much closer fits, but a fit that uses the whole band can
+  // leave a state the relaxation cannot bring to the limit (measured: the saddle at 1 % and 5 %).
+  // Then the fit is run again with every edge held inside the band, which
+  // stays nearer the pattern's shape and relaxes more easily.
+  IsometricFitOptions fitOptions = options.fit;
+  PairRelaxOptions relaxOptions = options.relax;
+  relaxOptions.maxStrain = options.maxStrain;
+  PairRelaxResult relaxed;
+  for (;;) {
+    auto t0 = Clock::now();
+    const IsometricFitResult fitted = fitIsometric(P, onP, V0, U0, fitOptions, progress);
+    c.stages.push_back(measure("fit", fitted.steps, secondsSince(t0), P, onP, fitted.V, U0));
+    t0 = Clock::now();
+    relaxed = relaxPair(fitted.V, U0, P.F, P.V, P.topology.isBoundaryVertex, relaxOptions, progress);
+    c.stages.push_back(measure("relax", relaxed.iterations3d + relaxed.iterations2d, secondsSince(t0),
+                               P, onP, relaxed.V, relaxed.U));
+    const bool ok = relaxed.converged && checkPattern(relaxed.U, P.F).valid();
+    if (ok || !(fitOptions.freeStrainFraction > 0)) break;
+    fitOptions.freeStrainFraction = 0;
+  }
+  requireValidPattern(relaxed.U, P.F, "relaxation");
+  if (!relaxed.converged) {
+    std::ostringstream s;
+    s << "could not reach the strain limit of " << 100 * options.maxStrain << " % (best "
+      << 100 * relaxed.maxStrain << " %). Allow a larger strain, or cut the patch into smaller panels.";
+    c.overLimit = s.str();
+  }
+  c.V = relaxed.V;
+  c.U = relaxed.U;
+}
 
 Candidate runCandidate(const Patch& P, const ClosestPointQuery& onP, const MatrixX3d& start,
                        const FitOptions& options, const Progress& progress) {
@@ -93,11 +140,11 @@ Candidate runCandidate(const Patch& P, const ClosestPointQuery& onP, const Matri
   // rad on some caps and covers), the pair (M0, D0) is relaxed to a strain of kFlStrain over all
   // edges with the boundary fixed (relax.h). Where that succeeds, M0 is isometric to a valid
   // pattern to that accuracy, i.e. flattenable, and its angle residual is re-measured.
-  if (!fl.converged) {
+  if (!fl.converged && options.flFinishIterations > 0) {
     t0 = Clock::now();
     PairRelaxOptions finish;
     finish.maxStrain = kFlStrain;
-    finish.maxIterations = 100;
+    finish.maxIterations = options.flFinishIterations;
     const PairRelaxResult r =
         relaxPair(fl.V, layout.U, P.F, P.V, P.topology.isBoundaryVertex, finish, progress);
     if (r.converged && checkPattern(r.U, P.F).valid()) {
@@ -122,39 +169,54 @@ Candidate runCandidate(const Patch& P, const ClosestPointQuery& onP, const Matri
     c.U = layout.U;
     return c;
   }
-  // Method "direct" uses D0 for its edge lengths and re-lays the pattern during relaxation, so
-  // only its final pattern has to be a valid cutting pattern.
-  // Fitting lets edges well inside the strain band change length freely (the active-set
-  // projection, fast_projection.h): much closer fits, but a fit that uses the whole band can
-  // leave a state the relaxation cannot bring to the limit (measured: the saddle at 1 % and 5 %).
-  // Then the fit is run again with every edge held inside the band, which
-  // stays nearer the pattern's shape and relaxes more easily.
-  IsometricFitOptions fitOptions = options.fit;
-  PairRelaxOptions relaxOptions = options.relax;
-  relaxOptions.maxStrain = options.maxStrain;
-  PairRelaxResult relaxed;
-  for (;;) {
-    t0 = Clock::now();
-    const IsometricFitResult fitted = fitIsometric(P, onP, V0, layout.U, fitOptions, progress);
-    c.stages.push_back(measure("fit", fitted.steps, secondsSince(t0), P, onP, fitted.V, layout.U));
-    t0 = Clock::now();
-    relaxed = relaxPair(fitted.V, layout.U, P.F, P.V, P.topology.isBoundaryVertex, relaxOptions, progress);
-    c.stages.push_back(measure("relax", relaxed.iterations3d + relaxed.iterations2d, secondsSince(t0),
-                               P, onP, relaxed.V, relaxed.U));
-    const bool ok = relaxed.converged && checkPattern(relaxed.U, P.F).valid();
-    if (ok || !(fitOptions.freeStrainFraction > 0)) break;
-    fitOptions.freeStrainFraction = 0;
+  bool boundaryOnP = true;
+  for (int b : P.topology.boundaryLoop) boundaryOnP = boundaryOnP && V0.row(b) == P.V.row(b);
+  if (c.flConverged && boundaryOnP && checkPattern(layout.U, P.F).valid()) {
+    c.hasFl = true;
+    c.flV = V0;
+    c.flU = layout.U;
+    c.flStages = c.stages.size();
   }
-  requireValidPattern(relaxed.U, P.F, "relaxation");
-  if (!relaxed.converged) {
-    std::ostringstream s;
-    s << "could not reach the strain limit of " << 100 * options.maxStrain << " % (best "
-      << 100 * relaxed.maxStrain << " %). Allow a larger strain, or cut the patch into smaller panels.";
-    throw FitError(s.str());
+  try {
+    fitAndRelax(P, onP, V0, layout.U, options, progress, c);
+  } catch (...) {
+    c.fitFailed = std::current_exception();
   }
-  c.V = relaxed.V;
-  c.U = relaxed.U;
   return c;
+}
+
+
+// Why a candidate failed, from what it threw. A numerical failure inside a solver (a singular
+// system, a diverging projection) fails that candidate only; cancellation, invalid input, logic
+// errors, bad_alloc, ... propagate.
+std::string failureOf(const std::exception_ptr& error) {
+  try {
+    std::rethrow_exception(error);
+  } catch (const FitError& e) {
+    return e.what();
+  } catch (const Cancelled&) {
+    throw;
+  } catch (const MeshError&) {
+    throw;
+  } catch (const std::runtime_error& e) {
+    return std::string("a solver failed: ") + e.what();
+  }
+}
+
+// The result of candidate k (its FL mesh when `isFl`), with the run's candidate reports.
+FitResult winnerResult(const FitResult& reports, Candidate& winner, int k, bool isFl,
+                       Clock::time_point start) {
+  FitResult r = reports;
+  r.bestCandidate = k;
+  r.flMeshWon = isFl;
+  r.V = std::move(isFl ? winner.flV : winner.V);
+  r.U = std::move(isFl ? winner.flU : winner.U);
+  r.stages = std::move(winner.stages);
+  if (isFl) r.stages.resize(winner.flStages);
+  r.angleResidual = winner.angleResidual;
+  r.flConverged = winner.flConverged;
+  r.seconds = secondsSince(start);
+  return r;
 }
 
 }  // namespace
@@ -222,49 +284,57 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
   }
   if (stop) throw Cancelled();
 
-  // Pick the candidate with the smallest E (ties: lowest index).
+  // Pick the result with the smallest E: each candidate's fitted result within the limit, and
+  // its FL mesh where that is a valid result (ties: the fitted one, then the lowest index).
   FitResult r;
   r.F = P.F;
   r.candidates.resize(count);
   int best = -1;
+  bool bestIsFl = false;
+  double bestError = 0;
+  const auto consider = [&](int k, double error, bool isFl) {
+    if (best >= 0 && !(error < bestError)) return;
+    best = k;
+    bestIsFl = isFl;
+    bestError = error;
+  };
   for (int k = 0; k < count; ++k) {
     CandidateReport& cr = r.candidates[k];
     cr.index = k;
     if (errors[k]) {
-      try {
-        std::rethrow_exception(errors[k]);
-      } catch (const FitError& e) {
-        cr.failure = e.what();
-      } catch (const Cancelled&) {
-        throw;
-      } catch (const MeshError&) {
-        throw;
-      } catch (const std::runtime_error& e) {
-        // A numerical failure inside a solver (a singular system, a diverging projection) fails
-        // this candidate only, with its message; logic errors, bad_alloc, ... propagate.
-        cr.failure = std::string("a solver failed: ") + e.what();
-      }
+      cr.failure = failureOf(errors[k]);
       continue;
     }
-    cr.ok = true;
-    cr.error = results[k].stages.back().error;
-    cr.maxStrain = results[k].stages.back().maxStrain;
-    if (best < 0 || cr.error < r.candidates[best].error) best = k;
+    const Candidate& c = results[k];
+    if (c.hasFl) cr.flError = c.stages[c.flStages - 1].error;
+    if (c.fitFailed) {
+      cr.failure = failureOf(c.fitFailed);
+    } else {
+      cr.error = c.stages.back().error;
+      cr.maxStrain = c.stages.back().maxStrain;
+      cr.failure = c.overLimit;
+      cr.ok = c.overLimit.empty();
+      if (cr.ok) consider(k, cr.error, false);
+    }
+    if (c.hasFl) consider(k, cr.flError, true);
   }
   if (best < 0) {
     std::string why = r.candidates[0].failure;
     if (count > 1) why += " (all " + std::to_string(count) + " candidates failed)";
-    throw FitError(why);
+    // Only the limit missed: the valid candidate with the smallest max strain is offered.
+    int closest = -1;
+    for (int k = 0; k < count; ++k) {
+      if (errors[k] || results[k].fitFailed || results[k].overLimit.empty()) continue;
+      const CandidateReport& c = r.candidates[k];
+      if (closest < 0 || c.maxStrain < r.candidates[closest].maxStrain ||
+          (c.maxStrain == r.candidates[closest].maxStrain && c.error < r.candidates[closest].error))
+        closest = k;
+    }
+    if (closest < 0) throw FitError(why);
+    throw FitError(why, std::make_shared<const FitResult>(
+                            requireFinite(winnerResult(r, results[closest], closest, false, start))));
   }
-  Candidate& winner = results[best];
-  r.bestCandidate = best;
-  r.V = std::move(winner.V);
-  r.U = std::move(winner.U);
-  r.stages = std::move(winner.stages);
-  r.angleResidual = winner.angleResidual;
-  r.flConverged = winner.flConverged;
-  r.seconds = secondsSince(start);
-  return requireFinite(std::move(r));
+  return requireFinite(winnerResult(r, results[best], best, bestIsFl, start));
 }
 
 }  // namespace flatfit

@@ -320,6 +320,7 @@ class NewtonSolver {
 
   RelaxResult run(double aim, const Progress& progress) {
     RelaxResult res;
+    factorized_ = false;
     double energy = energyAt(state_);
     res.initialEnergy = energy;
     res.energyHistory.push_back(energy);
@@ -339,9 +340,20 @@ class NewtonSolver {
       }
       progress.report("relax", static_cast<double>(res.iterations) / options_.maxIterations);
       assemble(grad);
-      if (!factorizeRegularised()) {
-        res.stopReason = "stalled";
-        break;
+      // Modified Newton: a damped Hessian changes little from one step to the next, so the last
+      // factorisation is reused for up to `factorizationReuse` steps; it is positive definite,
+      // so its step is still a descent direction. A reused step that fails the line search is
+      // retried with a fresh factorisation.
+      const bool reuse = factorized_ && sinceFactor_ < options_.factorizationReuse;
+      if (reuse) {
+        ++sinceFactor_;
+      } else {
+        sinceFactor_ = 0;
+        factorized_ = true;
+        if (!factorizeRegularised()) {
+          res.stopReason = "stalled";
+          break;
+        }
       }
       step = solver_.solve(-grad);
       const double slope = grad.dot(step);
@@ -365,6 +377,10 @@ class NewtonSolver {
           break;
         }
       }
+      if (!accepted && reuse) {
+        sinceFactor_ = options_.factorizationReuse;
+        continue;
+      }
       if (!accepted) {
         res.stopReason = "stalled";
         break;
@@ -387,6 +403,8 @@ class NewtonSolver {
   }
 
   const Eigen::VectorXd& state() const { return state_; }
+  // For a continuation: later runs start from the current state and reuse the pattern analysis.
+  void setOptions(const RelaxOptions& options) { options_ = options; }
 
  private:
   typename Problem::Local gather(const Eigen::VectorXd& s, const int* idx) const {
@@ -411,33 +429,50 @@ class NewtonSolver {
     return static_cast<int>(std::lower_bound(inner + begin, inner + end, row) - inner);
   }
 
-  // Lower triangle of the Hessian over the unknowns (pattern analysed once), and for each term
-  // the value slot of each local pair (p, q) with unknowns row >= col (-1 otherwise).
+  // Numbers the unknowns in a fill-reducing (AMD) order, once, so that the factorisation needs no
+  // permutation per iteration and later runs (continuation stages) reuse the analysis; then
+  // builds the upper triangle of the Hessian's pattern and, for each term, the value slot of each
+  // local pair (p, q) with unknowns row <= col (-1 otherwise).
   void buildPattern() {
     std::vector<Eigen::Triplet<double>> trips;
-    for (int i = 0; i < numUnknowns_; ++i) trips.emplace_back(i, i, 0.0);
-    int idx[K];
-    for (int t = 0; t < p_.numTerms(); ++t) {
-      p_.termState(t, idx);
-      for (int p = 0; p < K; ++p)
-        for (int q = 0; q < K; ++q) {
-          const int r = unknown_[idx[p]], c = unknown_[idx[q]];
-          if (r >= 0 && c >= 0 && r >= c) trips.emplace_back(r, c, 0.0);
-        }
-    }
-    H_.resize(numUnknowns_, numUnknowns_);
-    H_.setFromTriplets(trips.begin(), trips.end());
-    H_.makeCompressed();
+    const auto collect = [&](bool upper) {
+      trips.clear();
+      for (int i = 0; i < numUnknowns_; ++i) trips.emplace_back(i, i, 0.0);
+      int idx[K];
+      for (int t = 0; t < p_.numTerms(); ++t) {
+        p_.termState(t, idx);
+        for (int p = 0; p < K; ++p)
+          for (int q = 0; q < K; ++q) {
+            const int r = unknown_[idx[p]], c = unknown_[idx[q]];
+            if (r >= 0 && c >= 0 && (upper ? r <= c : r >= c)) trips.emplace_back(r, c, 0.0);
+          }
+      }
+      H_.resize(numUnknowns_, numUnknowns_);
+      H_.setFromTriplets(trips.begin(), trips.end());
+      H_.makeCompressed();
+    };
+    collect(false);
+    Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> order;  // new index -> old
+    Eigen::AMDOrdering<int>()(H_, order);
+    std::vector<int> renumber(numUnknowns_);
+    for (int k = 0; k < numUnknowns_; ++k) renumber[order.indices()[k]] = k;
+    std::vector<char> damped(numUnknowns_);
+    for (int i = 0; i < numUnknowns_; ++i) damped[renumber[i]] = damped_[i];
+    damped_.swap(damped);
+    for (int& u : unknown_)
+      if (u >= 0) u = renumber[u];
+    collect(true);
     diagSlots_.resize(numUnknowns_);
     for (int i = 0; i < numUnknowns_; ++i) diagSlots_[i] = slot(i, i);
     slots_.assign(static_cast<size_t>(p_.numTerms()) * K * K, -1);
+    int idx[K];
     for (int t = 0; t < p_.numTerms(); ++t) {
       p_.termState(t, idx);
       int* s = &slots_[static_cast<size_t>(t) * K * K];
       for (int p = 0; p < K; ++p)
         for (int q = 0; q < K; ++q) {
           const int r = unknown_[idx[p]], c = unknown_[idx[q]];
-          if (r >= 0 && c >= 0 && r >= c) s[p * K + q] = slot(r, c);
+          if (r >= 0 && c >= 0 && r <= c) s[p * K + q] = slot(r, c);
         }
     }
     solver_.analyzePattern(H_);
@@ -492,8 +527,10 @@ class NewtonSolver {
   Eigen::SparseMatrix<double> H_;
   std::vector<int> diagSlots_, slots_;
   std::vector<char> damped_;  // per unknown: gets the full regularization
+  int sinceFactor_ = 0;  // iterations since the last factorisation
+  bool factorized_ = false;  // the solver holds a factorisation from this run
   static constexpr double kRegularizationFloor = 1e-9;
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> solver_;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper, Eigen::NaturalOrdering<int>> solver_;
 };
 
 Eigen::VectorXd rowsToState(const Eigen::MatrixXd& X) {
@@ -646,6 +683,7 @@ PairRelaxResult relaxPair(const MatrixX3d& V, const MatrixX2d& U, const MatrixX3
   o.maxStrain = options.maxStrain;
   o.margin = options.margin;
   o.regularization = options.regularization;
+  o.factorizationReuse = options.factorizationReuse;
   const FlipGuard guard(F, state, static_cast<int>(3 * nv));
   // Continuation on the anchor and on the damping. The anchor mu matters during the large early
   // moves (where regions would collapse); the damping lambda (Levenberg-Marquardt) keeps steps
@@ -658,27 +696,27 @@ PairRelaxResult relaxPair(const MatrixX3d& V, const MatrixX2d& U, const MatrixX3
   // it needs large moves.
   RelaxResult r;
   r.initialEnergy = -1;
-  double mu = options.patternAnchor;
   double lambda = options.regularization;
+  PairProblem problem{E, rest, options.patternAnchor, static_cast<int>(nv), guard};
+  NewtonSolver<PairProblem> solver(problem, state, unknown, o);  // sees `problem.anchor` change
   for (int stage = 0;; ++stage) {
     o.regularization = lambda;
-    const bool last = mu == 0 && lambda <= options.minRegularization;
+    const bool last = problem.anchor == 0 && lambda <= options.minRegularization;
     const int remaining = options.maxIterations - r.iterations;
     o.maxIterations = last ? remaining : std::min(remaining, options.iterationsPerStage);
     o.relativeTolerance = last ? 1e-13 : 1e-3;  // earlier stages: move on once progress slows
-    PairProblem problem{E, rest, mu, static_cast<int>(nv), guard};
-    NewtonSolver<PairProblem> solver(problem, state, unknown, o);
+    solver.setOptions(o);
     RelaxResult stageResult = solver.run((1 - options.margin) * options.maxStrain, progress);
-    state = solver.state();
     stageResult.iterations += r.iterations;
     stageResult.flipRejections += r.flipRejections;
     if (r.initialEnergy >= 0) stageResult.initialEnergy = r.initialEnergy;
     r = std::move(stageResult);
     const bool slow = r.stopReason == "stalled" || r.stopReason == "max_iterations";
     if (!slow || last || r.iterations >= options.maxIterations) break;
-    mu = stage >= 2 ? 0.0 : mu * 0.1;
+    problem.anchor = stage >= 2 ? 0.0 : problem.anchor * 0.1;
     lambda = std::max(options.minRegularization, lambda * 0.1);
   }
+  state = solver.state();
 
   res.U = U;
   for (Eigen::Index v = 0; v < nv; ++v) {

@@ -87,6 +87,56 @@ TEST(Pipeline, CancelStopsPromptlyAndReturnsNothing) {
   EXPECT_EQ(P.V, before);
 }
 
+TEST(Pipeline, WhereEveryFitMissesTheLimitTheFlMeshIsTheResult) {
+  // Without relaxation steps no candidate can get from the fit's band (10 %) down to 1 %; the
+  // FL meshes are valid results within any limit, and the closest of them wins.
+  const Patch P = test::loadSample("animal_spot_side.obj");
+  FitOptions o;
+  o.maxStrain = 0.01;
+  o.perturbations = 2;
+  o.relax.maxIterations = 0;
+  const FitResult r = fit(P, o);
+  EXPECT_TRUE(r.flMeshWon);
+  expectPromisesKept(P, r, 1e-6);
+  EXPECT_EQ(r.stages.back().error, r.candidates[r.bestCandidate].flError);
+  for (const CandidateReport& c : r.candidates) {
+    EXPECT_FALSE(c.ok);
+    EXPECT_GE(c.flError, r.candidates[r.bestCandidate].flError);
+  }
+}
+
+TEST(Pipeline, AMissedLimitOffersTheClosestValidResult) {
+  // As above, with FL processing stopped after one step (not flattenable): the fit fails, and
+  // the candidate with the smallest max strain comes with the error, valid in every other
+  // respect.
+  const Patch P = test::loadSample("animal_spot_side.obj");
+  FitOptions o;
+  o.maxStrain = 0.01;
+  o.perturbations = 2;
+  o.relax.maxIterations = 0;
+  o.flMesh.maxIterations = 1;
+  o.flMesh.fallback = false;
+  o.flFinishIterations = 0;
+  try {
+    fit(P, o);
+    FAIL() << "the fit should have missed the limit";
+  } catch (const FitError& e) {
+    ASSERT_TRUE(e.bestEffort);
+    const FitResult& r = *e.bestEffort;
+    const Metrics m = evaluateResult(P, ClosestPointQuery(P.V, P.F), r.V, r.U, r.F);
+    EXPECT_GT(m.maxStrain, o.maxStrain);
+    EXPECT_NEAR(m.maxStrain, r.stages.back().maxStrain, 1e-12);
+    EXPECT_TRUE(m.pattern.valid());
+    EXPECT_TRUE(r.V.allFinite() && r.U.allFinite());
+    for (int b : P.topology.boundaryLoop) EXPECT_EQ(r.V.row(b), P.V.row(b));
+    ASSERT_EQ(r.candidates.size(), 3u);
+    for (const CandidateReport& c : r.candidates) {
+      EXPECT_FALSE(c.ok);
+      EXPECT_GE(c.maxStrain, r.candidates[r.bestCandidate].maxStrain);
+    }
+  }
+}
+
 TEST(Pipeline, RejectsBadOptions) {
   const auto m = test::grid(3, 3);
   const Patch P = makePatch(m.V, m.F);

@@ -24,9 +24,10 @@
 // is pinned, which is why the boundary is not pinned here; a principal submatrix (active set)
 // stays positive definite.
 //
-// All edges: the sparsity pattern of G M^-1 G^T (edges that share a vertex) never changes; it is
-// analysed once and only re-factorised per iteration. Active set: the (smaller) system is
-// assembled and analysed per iteration. Both are assembled straight from the edge pairs. Cost
+// The edges are put once in a fill-reducing (AMD) order of the whole system. All edges: the
+// sparsity pattern of G M^-1 G^T (edges that share a vertex) never changes; it is analysed once
+// and only re-factorised per iteration. Active set: the (smaller) system is numbered in the
+// order the whole one induces (no ordering of its own) and symbolically analysed per iteration. Both are assembled straight from the edge pairs. Cost
 // per iteration: one sparse LDL^T of at most #E by #E with ~11 non-zeros per row.
 #pragma once
 

@@ -7,17 +7,22 @@
 //                  relaxation (Sec. 2.3) of the pair (M, D) to the strain limit with M's boundary
 //                  vertices on P's; the candidate with the smallest E(M, P) wins. Candidate 0 is
 //                  the unperturbed P, so perturbation never makes the result worse. For patches up
-//                  to a few thousand faces.
+//                  to a few thousand faces. A candidate's FL mesh, where it converged to a valid
+//                  pattern, competes too (its strain is <= 1e-6, within any limit), so the
+//                  result is never farther from P than the FL baseline, and a patch whose fits
+//                  all miss the limit still gets its FL mesh (FitResult::flMeshWon says so).
 // Determinism: each candidate is computed on one thread from its own seed, and the winner is
 // the smallest E (ties: lowest index), so the same seed gives bitwise the same result whatever
 // the thread count.
 //
 // Every result is checked before it is returned: the pattern must have no flipped or zero-area
 // triangle and no overlap, and (method "direct") the max strain over all edges must be within
-// the limit; otherwise FitError says what failed and nothing is returned. A cancelled run throws
+// the limit; otherwise FitError says what failed and no result is returned (FitError::bestEffort
+// may carry the closest valid one when only the limit was missed). A cancelled run throws
 // Cancelled. The caller's data is never modified.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -41,6 +46,7 @@ struct FitOptions {
   MultiscaleOptions multiscale;   // method "multiscale": coarsening, levels, gap filling
   double maxStrain = 0.05;        // s: strain limit over all edges (0.05 = 5 %), method "direct"
   FlMeshOptions flMesh;           // FL-mesh processing
+  int flFinishIterations = 100;   // relaxation steps that finish a stalled FL mesh (0: none)
   LayoutOptions layout;           // planar layout of the FL mesh
   IsometricFitOptions fit;        // isometric fitting (fit.strainTolerance: the 10 % of Sec. 2.1)
   PairRelaxOptions relax;         // relaxation; its maxStrain is set from `maxStrain`
@@ -69,6 +75,7 @@ struct CandidateReport {
   double error = 0;          // E(M, P) / diagonal of its result (when ok)
   double maxStrain = 0;      // of its result (when ok)
   std::string failure;       // why not ok
+  double flError = -1;       // E / diagonal of its FL mesh where that is a valid result, else -1
 };
 
 struct FitResult {
@@ -78,14 +85,22 @@ struct FitResult {
   std::vector<StageReport> stages;  // of the winning candidate, in execution order
   std::vector<CandidateReport> candidates;  // method "direct": every candidate, by index
   int bestCandidate = 0;            // index of the winner
+  bool flMeshWon = false;           // direct: the winner is that candidate's FL mesh (see fit())
   double angleResidual = 0;         // final max |2 pi - theta| of the FL stage (rad)
   bool flConverged = false;         // FL stage met its tolerance
   double seconds = 0;               // total wall time
 };
 
+// A fit that cannot keep its promises. Where the only promise broken is the strain limit (every
+// candidate reached a valid pattern with M's boundary on P's, but none got under the limit),
+// `bestEffort` holds the candidate with the smallest max strain (ties: smaller E), finite and
+// checked like any result except for the limit; null otherwise. Callers may offer it to the
+// user, clearly marked as over the limit.
 class FitError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit FitError(const std::string& what, std::shared_ptr<const FitResult> best = nullptr)
+      : std::runtime_error(what), bestEffort(std::move(best)) {}
+  std::shared_ptr<const FitResult> bestEffort;
 };
 
 // `target` (optional): fit onto this surface instead of P (the multiscale driver passes the dense

@@ -51,8 +51,9 @@
 //    D keeps the orientation of every triangle of the input U (the guard checks each trial).
 //    Deterministic: sequential, fixed orderings, so identical inputs give bitwise-identical
 //    outputs.
-//    Cost per iteration: one numeric sparse LDL^T of size 3 V_int + 2 V (pattern analysed once
-//    per stage), O(E) assembly; memory O(E) (a 10 by 10 slot table per edge, 400 bytes).
+//    Cost per iteration: one numeric sparse LDL^T of size 3 V_int + 2 V every
+//    factorizationReuse + 1 iterations (unknowns numbered once in AMD order, pattern analysed
+//    once for all stages), O(E) assembly; memory O(E) (a 10 by 10 slot table per edge, 400 bytes).
 //    Measured (bench/relax_bench): ~20 ms per iteration at 817 vertices, ~0.17 s at 3.1k.
 //
 // Strain measures. The strain of an edge is the project's definition |v|/|u| - 1 (3D over 2D).
@@ -86,6 +87,7 @@ struct RelaxOptions {
   int maxLineSearchSteps = 40;       // step halvings at most before giving up
   double relativeTolerance = 1e-13;  // stop when an iteration lowers E by less than this * E
   bool flipGuard = true;             // d = 2 with faces: reject steps that flip a triangle
+  int factorizationReuse = 0;        // steps that reuse the last factorisation (modified Newton)
 };
 
 struct RelaxResult {
@@ -127,6 +129,7 @@ struct PairRelaxOptions {
   double patternAnchor = 0.01;   // mu: weight pulling D's edges toward their input lengths
   double regularization = 0.1;  // initial Levenberg-Marquardt damping, times the mean Hessian diagonal
   double minRegularization = 1e-9;  // damping floor of the continuation
+  int factorizationReuse = 1;       // Newton steps per factorisation minus one (modified Newton)
 };
 
 struct PairRelaxResult {
