@@ -6,6 +6,7 @@
 #include <numeric>
 #include <random>
 #include <set>
+#include <string>
 #include <stdexcept>
 
 #include "flatfit/closest_point.h"
@@ -82,6 +83,26 @@ class Clustering {
         const double along = arc[i] - arc[a] + (i < a ? arc[l] : 0);
         vertexLabel[loop[i]] = along <= 0.5 * total ? k : (k + 1) % nB_;
       }
+    }
+    // Chords: an interior edge between two boundary vertices (the inner edge of an "ear", a
+    // corner triangle with all three vertices on the boundary, survives any subdivision) has
+    // faces in the middle of both endpoints' fans, so its endpoints must share a label or the
+    // boundary cluster would touch itself there. The shorter loop arc between them takes one
+    // label: that of the B site on it, else that of its first vertex.
+    std::vector<char> isSite(l, 0);
+    for (int k = 0; k < nB_; ++k) isSite[loopPosition[boundarySites[k]]] = 1;
+    for (int e = 0; e < t.edges.rows(); ++e) {
+      const int a = t.edges(e, 0), b = t.edges(e, 1);
+      if (t.edgeFaces(e, 1) < 0 || !t.isBoundaryVertex[a] || !t.isBoundaryVertex[b]) continue;
+      if (vertexLabel[a] == vertexLabel[b]) continue;
+      const int forward = (loopPosition[b] - loopPosition[a] + l) % l;
+      const int first = forward <= l - forward ? loopPosition[a] : loopPosition[b];
+      const int length = std::min(forward, l - forward);
+      int label = vertexLabel[loop[first]], sites = 0;
+      for (int i = 0; i <= length; ++i)
+        if (isSite[(first + i) % l]) label = vertexLabel[loop[(first + i) % l]], ++sites;
+      if (sites > 1) continue;  // B finer than the chord: left to the dual check to report
+      for (int i = 0; i <= length; ++i) vertexLabel[loop[(first + i) % l]] = label;
     }
     label_.assign(nf, -1);
     locked_.assign(nf, 0);
@@ -418,10 +439,16 @@ CvdResult coarsenCvd(const Patch& P, const ClosestPointQuery& onP, const std::ve
           const int c = clusterOf[d.F(f, k)];
           if (c >= nB) bad.insert(c);
         }
+    int boundaryDefects = 0;
+    for (int c : d.defects) boundaryDefects += c < nB;
     for (auto it = bad.begin(); it != bad.end();) it = *it < nB ? bad.erase(it) : std::next(it);
     if (attempt >= o.maxRepairs || bad.empty())
-      throw std::runtime_error("CVD coarsening: the dual of the clustering is not a valid disk (" + why +
-                               "). Try another number of coarse vertices.");
+      throw std::runtime_error(
+          "CVD coarsening: the dual of the clustering is not a valid disk (" +
+          (why.empty() ? std::string() : why + "; ") + std::to_string(d.defects.size()) +
+          " clusters touch themselves around a vertex, " + std::to_string(boundaryDefects) +
+          " of them boundary clusters, which repairs cannot dissolve; " + std::to_string(nc) + " clusters, " +
+          std::to_string(d.F.rows()) + " dual faces). Try another number of coarse vertices.");
     ++r.repairs;
     r.dissolved += static_cast<int>(bad.size());
     cl.dissolveClusters(bad);

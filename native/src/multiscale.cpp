@@ -74,7 +74,17 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     const double nB = perimeter / meanEdge(n0);
     n0 = (refined - 2 * nB / 3) / std::pow(4.0, levels) + 2 * nB / 3;
   }
-  const int coarse = std::max(mo.minCoarseVertices, static_cast<int>(std::lround(n0)));
+  int coarse = std::max(mo.minCoarseVertices, static_cast<int>(std::lround(n0)));
+  // CVD needs clusters of many faces (measured: duals of clusters of a few faces are not
+  // disks). Fewer coarse vertices (more levels) while the clusters are too small; a patch too
+  // small for that is its own coarse mesh (levels = 0: the direct pipeline on P).
+  const double mostSites = static_cast<double>(P.numVertices()) / std::max(1.0, mo.minClusterVertices);
+  while (levels > 0 && coarse > mostSites) {
+    ++levels;
+    coarse = static_cast<int>(std::lround(refined / std::pow(4.0, levels)));
+    if (coarse < mo.minCoarseVertices / 2) levels = 0;
+  }
+  if (mo.levels < 0 && coarse > mostSites) levels = 0;
 
   // 1. Coarse boundary B (Sec. 3.2.1).
   auto t0 = Clock::now();
@@ -82,14 +92,18 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   if (bo.segmentLength <= 0) bo.segmentLength = meanEdge(coarse);
   const BoundaryCoarseningResult B = coarsenBoundary(P, bo);
   report("boundary", static_cast<int>(B.vertices.size()), t0, nullptr);
-
   // 2. CVD coarsening (Sec. 3.1).
   t0 = Clock::now();
   CvdOptions co = mo.cvd;
   co.sites = coarse;
   // A clustering whose dual cannot be repaired is retried from other initial sites.
   CvdResult cvd;
-  for (int attempt = 0;; ++attempt) {
+  if (levels == 0) {  // P is its own coarse mesh
+    cvd.coarse = P;
+    cvd.pVertex.assign(P.numVertices(), -1);
+    for (int v : P.topology.boundaryLoop) cvd.pVertex[v] = v;
+  }
+  for (int attempt = 0; levels > 0; ++attempt) {
     try {
       cvd = coarsenCvd(P, onP, B.vertices, co, progress);
       break;
@@ -122,15 +136,15 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   m.U = coarseFit.U;
   m.F = Ps.F;
   m.fixed = Ps.topology.isBoundaryVertex;
-  std::vector<int> pVertex(Ps.numVertices(), -1);
-  for (int v = 0; v < Ps.numVertices(); ++v) pVertex[v] = cvd.pVertex[Ps.inputIndex[v]];
+  m.source.assign(Ps.numVertices(), -1);
+  for (int v = 0; v < Ps.numVertices(); ++v) m.source[v] = cvd.pVertex[levels == 0 ? v : Ps.inputIndex[v]];
   RefinementOptions ro = mo.refinement;
   ro.relax.maxStrain = options.maxStrain;
   if (ro.threads == 0) ro.threads = threads;
   for (int j = 1; j <= levels; ++j) {
     t0 = Clock::now();
-    const RefinementLevelResult level = refineLevel(m, onP, j, ro, progress);
-    pVertex.resize(m.V.rows(), -1);
+    const RefinementLevelResult level = refineLevel(m, onP, j, ro, progress, mo.splitBoundary ? &P : nullptr);
+    m.source.resize(m.V.rows(), -1);
     report("level_" + std::to_string(j), level.relaxIterations, t0, &m);
     if (!level.converged) {
       std::ostringstream s;
@@ -142,7 +156,8 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
 
   // 5. Boundary gap filling (Sec. 3.2) and a last relaxation for the fans' apexes.
   t0 = Clock::now();
-  GapFillingResult filled = fillBoundaryGaps(m, pVertex, P, mo.gaps);
+  if (mo.splitBoundary) insertBoundaryChains(m, P, mo.insertPasses);
+  GapFillingResult filled = fillBoundaryGaps(m, m.source, P, mo.gaps);
   SpringRelaxOptions fr = ro.relax;
   fr.maxIterations = mo.finalRelaxIterations;
   fr.threads = threads;

@@ -63,6 +63,42 @@ double strainOf(const MatrixX3d& V, const Neighbourhood& n, int v, int slot) {
   return std::abs(l3 / n.rest[slot] - 1);
 }
 
+// Place in D a new boundary vertex Q (P's boundary vertex) on boundary edge ab of face f: both
+// halves at the strain of ab (lengths scaled by rho = |u_a u_b| / |v_a v_b|), on the side of
+// the chord where Q lies in 3D relative to f's third vertex c. False (edge left unsplit) when
+// that place would leave one of the three children of f at the edge with less than a fifth of
+// its area in D (Q bulging in by about half the face or more) or lies over the ends of ab.
+bool placeBoundaryMidpoint(const PatternMesh& m, int f, int a, int b, const Eigen::Vector3d& Q, Eigen::Vector2d* u) {
+  int c = -1;
+  for (int k = 0; k < 3; ++k)
+    if (m.F(f, k) != a && m.F(f, k) != b) c = m.F(f, k);
+  const Eigen::Vector3d A = m.V.row(a), B = m.V.row(b), C = m.V.row(c);
+  const Eigen::Vector3d axis = (B - A).normalized();
+  const Eigen::Vector3d inward = (C - A) - (C - A).dot(axis) * axis;
+  const bool inside = (Q - A).dot(inward) > 0;
+  const Eigen::Vector2d ua = m.U.row(a), ub = m.U.row(b), uc = m.U.row(c);
+  const double d = (ub - ua).norm(), rho = d / (B - A).norm();
+  const double r1 = rho * (Q - A).norm(), r2 = rho * (Q - B).norm();
+  const Eigen::Vector2d dir = (ub - ua) / d;
+  Eigen::Vector2d side(-dir.y(), dir.x());
+  if (side.dot(uc - ua) < 0) side = -side;
+  const double along = (d * d + r1 * r1 - r2 * r2) / (2 * d);
+  const double height = std::sqrt(std::max(r1 * r1 - along * along, 0.0));
+  *u = ua + along * dir + (inside ? height : -height) * side;
+  if (!std::isfinite(u->x()) || !std::isfinite(u->y())) return false;
+  if (along < 0.15 * d || along > 0.85 * d) return false;  // it would reach over a or b
+  auto cross = [](const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eigen::Vector2d& w) {
+    return (q.x() - p.x()) * (w.y() - p.y()) - (q.y() - p.y()) * (w.x() - p.x());
+  };
+  const Eigen::Vector2d mac = 0.5 * (ua + uc), mbc = 0.5 * (ub + uc), mab = 0.5 * (ua + ub);
+  const double children[3][2] = {{cross(ua, *u, mac), cross(ua, mab, mac)},
+                                 {cross(*u, ub, mbc), cross(mab, ub, mbc)},
+                                 {cross(*u, mbc, mac), cross(mab, mbc, mac)}};
+  for (const auto& ch : children)
+    if (!(ch[0] / ch[1] > 0.2)) return false;
+  return true;
+}
+
 }  // namespace
 
 double patternMeshMaxStrain(const PatternMesh& m) {
@@ -75,8 +111,39 @@ double patternMeshMaxStrain(const PatternMesh& m) {
   return s;
 }
 
-PatternMesh splitPatternMesh(const PatternMesh& m) {
+PatternMesh splitPatternMesh(const PatternMesh& m, const Patch* P) {
   const int nv = static_cast<int>(m.V.rows()), nf = static_cast<int>(m.F.rows());
+  const bool track = P && static_cast<int>(m.source.size()) == nv;
+  // P's boundary loop: position of each vertex and cumulative arc length.
+  std::vector<int> position;
+  std::vector<double> arc;
+  int l = 0;
+  if (track) {
+    const std::vector<int>& loop = P->topology.boundaryLoop;
+    l = static_cast<int>(loop.size());
+    position.assign(P->numVertices(), -1);
+    arc.assign(l + 1, 0.0);
+    for (int i = 0; i < l; ++i) {
+      position[loop[i]] = i;
+      arc[i + 1] = arc[i] + (P->V.row(loop[(i + 1) % l]) - P->V.row(loop[i])).norm();
+    }
+  }
+  // P's boundary vertex halfway (by arc length) along the shorter loop chain strictly between
+  // the P vertices of a and b, or -1 when the chain is empty.
+  auto chainMiddle = [&](int a, int b) -> int {
+    if (!track || m.source[a] < 0 || m.source[b] < 0) return -1;
+    int pa = position[m.source[a]], pb = position[m.source[b]];
+    if (pa < 0 || pb < 0) return -1;
+    if ((pb - pa + l) % l > (pa - pb + l) % l) std::swap(pa, pb);
+    const int steps = (pb - pa + l) % l;
+    if (steps < 2) return -1;
+    auto along = [&](int i) { return arc[(pa + i) % l] - arc[pa] + ((pa + i) % l < pa ? arc[l] : 0.0); };
+    const double half = 0.5 * along(steps);
+    int best = 1;
+    for (int i = 2; i < steps; ++i)
+      if (std::abs(along(i) - half) < std::abs(along(best) - half)) best = i;
+    return P->topology.boundaryLoop[(pa + best) % l];
+  };
   // Half-edges sorted by undirected key: pairs are interior edges, singles boundary edges.
   std::vector<std::pair<long long, int>> half(3 * static_cast<std::size_t>(nf));
   for (int f = 0; f < nf; ++f)
@@ -86,30 +153,53 @@ PatternMesh splitPatternMesh(const PatternMesh& m) {
     }
   std::sort(half.begin(), half.end());
   std::vector<int> mid(3 * static_cast<std::size_t>(nf), -1);  // midpoint of edge (k, k+1) of f
-  std::vector<std::pair<int, int>> newEdges;
+  struct NewVertex {
+    int a, b;           // the split edge
+    int pv = -1;        // P's boundary vertex it sits on (boundary edges), else -1
+    Eigen::Vector2d u;  // its place in D (boundary edges)
+  };
+  std::vector<NewVertex> added;
   for (std::size_t i = 0; i < half.size();) {
     std::size_t j = i + 1;
     while (j < half.size() && half[j].first == half[i].first) ++j;
+    const int h = half[i].second;
+    const int a = m.F(h / 3, h % 3), b = m.F(h / 3, (h % 3 + 1) % 3);
     if (j - i == 2) {
-      const int id = nv + static_cast<int>(newEdges.size());
-      const int h = half[i].second;
-      newEdges.emplace_back(m.F(h / 3, h % 3), m.F(h / 3, (h % 3 + 1) % 3));
-      mid[half[i].second] = mid[half[i + 1].second] = id;
+      mid[half[i].second] = mid[half[i + 1].second] = nv + static_cast<int>(added.size());
+      added.push_back({a, b, -1, Eigen::Vector2d::Zero()});
+    } else if (j - i == 1 && !m.fixed[m.F(h / 3, (h % 3 + 2) % 3)]) {
+      // (Not when the face's third vertex is fixed too: the new edge to it would be rigid.)
+      const int q = chainMiddle(a, b);
+      Eigen::Vector2d u;
+      if (q >= 0 && placeBoundaryMidpoint(m, h / 3, a, b, P->V.row(q).transpose(), &u)) {
+        mid[h] = nv + static_cast<int>(added.size());
+        added.push_back({a, b, q, u});
+      }
     }
     i = j;
   }
   PatternMesh r;
-  const int n = nv + static_cast<int>(newEdges.size());
+  const int n = nv + static_cast<int>(added.size());
   r.V.resize(n, 3);
   r.U.resize(n, 2);
   r.V.topRows(nv) = m.V;
   r.U.topRows(nv) = m.U;
   r.fixed = m.fixed;
   r.fixed.resize(n, 0);
-  for (std::size_t e = 0; e < newEdges.size(); ++e) {
-    const int a = newEdges[e].first, b = newEdges[e].second, id = nv + static_cast<int>(e);
-    r.V.row(id) = 0.5 * (m.V.row(a) + m.V.row(b));
-    r.U.row(id) = 0.5 * (m.U.row(a) + m.U.row(b));
+  if (!m.source.empty()) {
+    r.source = m.source;
+    r.source.resize(n, -1);
+  }
+  for (std::size_t e = 0; e < added.size(); ++e) {
+    const NewVertex& x = added[e];
+    const int id = nv + static_cast<int>(e);
+    r.V.row(id) = 0.5 * (m.V.row(x.a) + m.V.row(x.b));
+    r.U.row(id) = 0.5 * (m.U.row(x.a) + m.U.row(x.b));
+    if (x.pv < 0) continue;
+    r.fixed[id] = 1;
+    r.source[id] = x.pv;
+    r.V.row(id) = P->V.row(x.pv);
+    r.U.row(id) = x.u.transpose();
   }
   auto strain = [&](int a, int b) {
     return std::abs((r.V.row(a) - r.V.row(b)).norm() / (r.U.row(a) - r.U.row(b)).norm() - 1);
@@ -166,22 +256,32 @@ SpringRelaxResult relaxSprings(PatternMesh& m, const SpringRelaxOptions& o, cons
   MatrixX3d next = m.V;
   std::vector<double> chunkMax(std::max(threads, 1));
 
+  // Max strain over the edges that can still change (one free endpoint at least); an edge
+  // between two fixed vertices keeps its strain whatever the relaxation does.
+  double fixedMax = 0;
   auto maxStrain = [&](const MatrixX3d& X) {
-    std::vector<double> best(threads, 0.0);
+    std::vector<double> best(threads, 0.0), bestFixed(threads, 0.0);
     std::atomic<int> chunk{0};
     parallelFor(nv, threads, [&](int b, int e) {
       const int id = chunk++;
-      double s = 0;
+      double s = 0, sf = 0;
       for (int v = b; v < e; ++v)
-        for (int k = nb.start[v]; k < nb.start[v + 1]; ++k)
-          if (nb.neighbour[k] > v) s = std::max(s, strainOf(X, nb, v, k));
+        for (int k = nb.start[v]; k < nb.start[v + 1]; ++k) {
+          const int w = nb.neighbour[k];
+          if (w < v) continue;
+          if (m.fixed[v] && m.fixed[w]) sf = std::max(sf, strainOf(X, nb, v, k));
+          else s = std::max(s, strainOf(X, nb, v, k));
+        }
       best[id] = s;
+      bestFixed[id] = sf;
     });
+    fixedMax = *std::max_element(bestFixed.begin(), bestFixed.end());
     return *std::max_element(best.begin(), best.end());
   };
 
   SpringRelaxResult r;
   r.initialMaxStrain = r.maxStrain = maxStrain(m.V);
+  r.initialMaxStrain = std::max(r.initialMaxStrain, fixedMax);
   r.converged = r.maxStrain <= target;
   for (int it = 0; it < o.maxIterations && !r.converged; ++it) {
     if (it % 16 == 0) progress.report("relax_springs", static_cast<double>(it) / o.maxIterations);
@@ -209,14 +309,15 @@ SpringRelaxResult relaxSprings(PatternMesh& m, const SpringRelaxOptions& o, cons
     r.maxStrain = maxStrain(m.V);
     r.converged = r.maxStrain <= target;
   }
+  r.maxStrain = std::max(r.maxStrain, fixedMax);
   return r;
 }
 
 RefinementLevelResult refineLevel(PatternMesh& m, const ClosestPointQuery& onP, int level,
-                                  const RefinementOptions& o, const Progress& progress) {
+                                  const RefinementOptions& o, const Progress& progress, const Patch* P) {
   RefinementLevelResult r;
   r.level = level;
-  m = splitPatternMesh(m);
+  m = splitPatternMesh(m, P);
   const int nv = static_cast<int>(m.V.rows());
   r.vertices = nv;
   r.faces = static_cast<int>(m.F.rows());
@@ -299,6 +400,78 @@ RefinementLevelResult refineLevel(PatternMesh& m, const ClosestPointQuery& onP, 
   r.maxStrain = patternMeshMaxStrain(m);
   r.converged = r.maxStrain <= limit;
   return r;
+}
+
+int insertBoundaryChains(PatternMesh& m, const Patch& P, int passes) {
+  if (static_cast<int>(m.source.size()) != m.V.rows()) return 0;
+  const std::vector<int>& loop = P.topology.boundaryLoop;
+  const int l = static_cast<int>(loop.size());
+  std::vector<int> position(P.numVertices(), -1);
+  for (int i = 0; i < l; ++i) position[loop[i]] = i;
+  auto cross = [](const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eigen::Vector2d& w) {
+    return (q.x() - p.x()) * (w.y() - p.y()) - (q.y() - p.y()) * (w.x() - p.x());
+  };
+  int inserted = 0;
+  for (int pass = 0; pass < passes; ++pass) {
+    const Topology t = buildTopology(static_cast<int>(m.V.rows()), m.F);
+    std::vector<Eigen::Vector3i> extra;
+    std::vector<Eigen::RowVector3d> newV;
+    std::vector<Eigen::RowVector2d> newU;
+    std::vector<int> newSource;
+    const int nv = static_cast<int>(m.V.rows());
+    for (int f = 0, nf = static_cast<int>(m.F.rows()); f < nf; ++f) {
+      for (int k = 0; k < 3; ++k) {
+        const int e = t.faceEdges(f, k);  // opposite corner k
+        if (t.edgeFaces(e, 1) >= 0) continue;
+        const int x = m.F(f, k), a = m.F(f, (k + 1) % 3), b = m.F(f, (k + 2) % 3);
+        if (m.fixed[x] || m.source[a] < 0 || m.source[b] < 0) continue;
+        int pa = position[m.source[a]], pb = position[m.source[b]];
+        if (pa < 0 || pb < 0) continue;
+        if ((pb - pa + l) % l > (pa - pb + l) % l) std::swap(pa, pb);
+        const int steps = (pb - pa + l) % l;
+        if (steps < 2) continue;
+        const int q = loop[(pa + steps / 2) % l];
+        const Eigen::Vector3d A = m.V.row(a), B = m.V.row(b), X = m.V.row(x), Q = P.V.row(q);
+        const Eigen::Vector3d axis = (B - A).normalized();
+        const Eigen::Vector3d inward = (X - A) - (X - A).dot(axis) * axis;
+        const bool inside = (Q - A).dot(inward) > 0;
+        const Eigen::Vector2d ua = m.U.row(a), ub = m.U.row(b), ux = m.U.row(x);
+        const double d = (ub - ua).norm(), rho = d / (B - A).norm();
+        const double r1 = rho * (Q - A).norm(), r2 = rho * (Q - B).norm();
+        const Eigen::Vector2d dir = (ub - ua) / d;
+        Eigen::Vector2d side(-dir.y(), dir.x());
+        if (side.dot(ux - ua) < 0) side = -side;
+        const double along = (d * d + r1 * r1 - r2 * r2) / (2 * d);
+        const double height = std::sqrt(std::max(r1 * r1 - along * along, 0.0));
+        const Eigen::Vector2d u = ua + along * dir + (inside ? height : -height) * side;
+        if (!std::isfinite(u.x()) || !std::isfinite(u.y()) || along < 0.05 * d || along > 0.95 * d) continue;
+        const double whole = cross(ua, ub, ux);
+        if (!(cross(ua, u, ux) / whole > 0.05 && cross(u, ub, ux) / whole > 0.05)) continue;
+        const int id = nv + static_cast<int>(newV.size());
+        newV.push_back(Q.transpose());
+        newU.push_back(u.transpose());
+        newSource.push_back(q);
+        m.F.row(f) << a, id, x;  // (x, a, b) oriented as f -> (a, id, x) and (id, b, x)
+        extra.emplace_back(id, b, x);
+        break;  // one edge per face per pass
+      }
+    }
+    if (newV.empty()) break;
+    const int n = nv + static_cast<int>(newV.size());
+    m.V.conservativeResize(n, 3);
+    m.U.conservativeResize(n, 2);
+    for (std::size_t i = 0; i < newV.size(); ++i) {
+      m.V.row(nv + static_cast<int>(i)) = newV[i];
+      m.U.row(nv + static_cast<int>(i)) = newU[i];
+    }
+    m.fixed.resize(n, 1);
+    m.source.insert(m.source.end(), newSource.begin(), newSource.end());
+    const int nf = static_cast<int>(m.F.rows());
+    m.F.conservativeResize(nf + static_cast<int>(extra.size()), 3);
+    for (std::size_t i = 0; i < extra.size(); ++i) m.F.row(nf + static_cast<int>(i)) = extra[i].transpose();
+    inserted += static_cast<int>(newV.size());
+  }
+  return inserted;
 }
 
 }  // namespace flatfit

@@ -212,6 +212,20 @@ TEST(Multiscale, DevelopableCylinderStaysClose) {
   (void)P;
 }
 
+// A patch too small for CVD clusters of many faces is its own coarse mesh (no CVD, no level):
+// the skirt panel (817 vertices) failed CVD before (clusters of two faces).
+TEST(Multiscale, SmallPatchIsItsOwnCoarseMesh) {
+  const Patch P = test::loadSample("garment_skirt_panel_3d_gf.obj");
+  FitOptions o;
+  o.method = "multiscale";
+  o.maxStrain = 0.05;
+  o.perturbations = 0;
+  o.multiscale.coarsePerturbations = -1;
+  const FitResult r = fit(P, o);
+  EXPECT_EQ(r.F.rows(), P.numFaces());
+  expectPromises(P, r, 0.05);
+}
+
 TEST(Multiscale, AutoPicksBySize) {
   const test::TriMesh g = test::cylinderPiece(8, 8, 1.0, 1.0);
   const Patch small = makePatch(g.V, g.F);

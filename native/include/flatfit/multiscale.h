@@ -31,6 +31,8 @@ namespace flatfit {
 struct MultiscaleOptions {
   int coarseVertices = 1000;    // most vertices of the coarse patch P_s
   int minCoarseVertices = 150;  // fewest vertices of P_s
+  double minClusterVertices = 12;  // P's vertices per CVD cluster at least (else more levels,
+                                   // or P itself as the coarse mesh when it is that small)
   int targetVertices = 0;       // vertices wanted in the result (0 = P's count)
   int levels = -1;              // refinement levels (-1 = chosen from the sizes above)
   int coarsePerturbations = 4;  // N* of the coarse fit (-1 = FitOptions::perturbations)
@@ -40,6 +42,12 @@ struct MultiscaleOptions {
   RefinementOptions refinement;        // relax.maxStrain is set from FitOptions::maxStrain
   GapFillingOptions gaps;
   int finalRelaxIterations = 2000;     // spring relaxation after gap filling
+  // Experimental, off: split M's boundary edges at P's boundary vertices while refining (false:
+  // the paper's scheme, boundary edges kept until gap filling). Measured: it gets the dress
+  // subdivided twice (249k faces) through refinement with shorter gap chains, but leaves 2-6 %
+  // strain at 1 % limits that the relaxation cannot remove, and the dress still overlaps.
+  bool splitBoundary = false;
+  int insertPasses = 4;       // rounds of insertBoundaryChains before gap filling (splitBoundary)
 };
 
 struct FitOptions;

@@ -18,7 +18,8 @@
 //   strain leaves the band `band * maxStrain`, so the fit keeps the strain budget it may use.
 //   The paper runs this on a GPU; here every iteration is a parallel gather over vertices on
 //   `threads` CPU threads (no write conflicts, deterministic whatever the thread count).
-//   It stops when the max strain over ALL edges (| |v|/|u| - 1 |) is <= (1 - margin) maxStrain.
+//   It stops when the max strain over the edges with a free endpoint (| |v|/|u| - 1 |) is <= (1 - margin) s
+//   (an edge between two fixed vertices cannot change; its strain is only reported).
 // - Safeguard: when the relaxation does not get there, the endpoints of the violating edges
 //   (and a growing ring around them) go back to their positions before the fit, up to
 //   `maxReverts` times, finally the whole round is undone; so a level never leaves the strain
@@ -43,10 +44,17 @@ struct PatternMesh {
   MatrixX2d U;              // #V by 2
   MatrixX3i F;              // #F by 3
   std::vector<char> fixed;  // #V
+  std::vector<int> source;  // #V or empty: P's vertex a boundary vertex of M sits on (-1 elsewhere)
 };
 
-// One topological split level (boundary edges kept). New vertices are appended after the old.
-PatternMesh splitPatternMesh(const PatternMesh& m);
+// One topological split level. New vertices are appended after the old. Without P (or with
+// m.source empty) boundary edges are kept. With P, a boundary edge ab whose P boundary chain
+// (between source[a] and source[b]) is not empty is split at the chain's vertex nearest its
+// arc-length middle: that vertex is new, fixed, at P's exact position, and unfolded in D from
+// u_a u_b with both halves at the strain of ab, on the side of the chord where it lies in 3D
+// (mirrored outside where the inside placement would flip a face). Not when the edge's face has
+// its third vertex fixed as well (the new edge to it would be rigid in 3D).
+PatternMesh splitPatternMesh(const PatternMesh& m, const Patch* P = nullptr);
 
 struct SpringRelaxOptions {
   double maxStrain = 0.05;  // strain limit s over all edges
@@ -86,8 +94,18 @@ struct RefinementLevelResult {
 };
 
 // Splits m, fits it toward `onP` and relaxes it; `level` = j >= 1.
+// With P (and m.source filled) boundary edges are split too (see splitPatternMesh), so the
+// chains left for gap filling shrink by half per level.
 RefinementLevelResult refineLevel(PatternMesh& m, const ClosestPointQuery& onP, int level,
-                                  const RefinementOptions& options = {}, const Progress& progress = {});
+                                  const RefinementOptions& options = {}, const Progress& progress = {},
+                                  const Patch* P = nullptr);
+
+// Before gap filling: inserts P's boundary vertices into M's boundary edges (up to `passes`
+// rounds, one chain vertex per edge per round, the chain's middle), each fixed at P's position
+// and unfolded in D as in splitPatternMesh, splitting the edge's face (a, b, x) into (a, q, x),
+// (q, b, x); only where x is free and both new faces keep 5 % of the face's area in D. The
+// edges to x are left to the spring relaxation. Needs m.source. Returns the vertices inserted.
+int insertBoundaryChains(PatternMesh& m, const Patch& P, int passes = 4);
 
 // Max strain over all edges of (V, U) with F's edges (helper shared with the driver).
 double patternMeshMaxStrain(const PatternMesh& m);
