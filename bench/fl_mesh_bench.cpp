@@ -6,17 +6,22 @@
 //
 // Per sample: faces, FL iterations, final max angle residual (rad), converged, max displacement /
 // bounding-box diagonal, FL seconds, then the layout of the FL result: ARAP iterations, max
-// strain, flipped triangles, seconds.
+// strain, flipped triangles, whether the pattern overlaps itself, seconds; then the FL result's
+// smallest face area relative to P and the number of faces turned by > 90 degrees against P
+// (folds of M; allowed, the pattern must be valid).
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <vector>
 
 #include "flatfit/fl_mesh.h"
 #include "flatfit/layout.h"
 #include "flatfit/mesh_io.h"
+#include "flatfit/metrics.h"
 
 using namespace flatfit;
 
@@ -46,13 +51,26 @@ void run(const std::string& path) {
   t0 = std::chrono::steady_clock::now();
   const LayoutResult lay = layoutPattern(fl.V, P.F);
   const double laySeconds = seconds(t0);
+  // Face shapes of the FL result against P: smallest area ratio, faces turned by > 90 degrees.
+  double minAreaRatio = std::numeric_limits<double>::infinity();
+  int turned = 0;
+  for (int f = 0; f < P.numFaces(); ++f) {
+    auto cross = [&](const MatrixX3d& X) {
+      const Eigen::Vector3d a = X.row(P.F(f, 0)), b = X.row(P.F(f, 1)), c = X.row(P.F(f, 2));
+      return Eigen::Vector3d((b - a).cross(c - a));
+    };
+    const Eigen::Vector3d cp = cross(P.V), cx = cross(fl.V);
+    minAreaRatio = std::min(minAreaRatio, cx.norm() / cp.norm());
+    if (cp.dot(cx) <= 0) ++turned;
+  }
+  const PatternValidity valid = checkPattern(lay.U, P.F);
   std::printf(
       "%-40s F=%6d  FL: it=%3d res=%.2e %s disp/diag=%.2e t=%.3fs | layout: it=%3d "
-      "maxStrain=%.2e flips=%d t=%.3fs%s %s\n",
+      "maxStrain=%.2e flips=%d overlap=%d t=%.3fs | minArea/P=%.3f turned=%d%s %s\n",
       name.c_str(), P.numFaces(), fl.iterations, fl.maxAngleResidual,
       fl.converged ? "conv" : "NOT ", fl.maxDisplacement / P.diagonal(), flSeconds, lay.iterations,
-      lay.maxStrain, lay.flippedTriangles, laySeconds, bitwise ? " BOUNDARY MOVED" : "",
-      fl.message.c_str());
+      lay.maxStrain, lay.flippedTriangles, static_cast<int>(valid.overlaps), laySeconds,
+      minAreaRatio, turned, bitwise ? " BOUNDARY MOVED" : "", fl.message.c_str());
   std::fflush(stdout);
 }
 
@@ -73,9 +91,9 @@ int main(int argc, char** argv) {
     for (int i = 1; i < argc; ++i)
       paths.push_back(std::filesystem::exists(argv[i]) ? argv[i] : dir + "/" + argv[i]);
   } else {
-    for (const char* n : {"garment_tshirt_front_diffavatar.obj", "cap_paraboloid_cgal.obj",
-                          "shoe_boot_toecap_bootie.obj", "body_back_garmentcode.obj",
-                          "cap_kitten_head_back.obj"})
+    for (const char* n :
+         {"garment_tshirt_front_diffavatar.obj", "cap_paraboloid_cgal.obj",
+          "shoe_boot_toecap_bootie.obj", "body_back_garmentcode.obj", "cap_kitten_head_back.obj"})
       paths.push_back(dir + "/" + n);
   }
   for (const std::string& p : paths) run(p);

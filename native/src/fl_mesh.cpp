@@ -43,11 +43,18 @@ bool faceValid(const MatrixX3d& reference, const MatrixX3d& C, int f) {
 }
 
 // A trial step is refused when a face turns by more than 90 degrees or loses 95 % of its area
-// in the step, or when a face that is still valid against P (normal and area) stops being so.
-bool facesStayValid(const MatrixX3d& CP, const MatrixX3d& before, const MatrixX3d& after) {
-  for (int f = 0; f < before.rows(); ++f)
-    if (!faceValid(before, after, f) || (!faceValid(CP, after, f) && faceValid(CP, before, f)))
+// in the step, or when a face that still has `minAreaRatio` of its area in P drops below it.
+// (Turning against P is allowed: a flattenable surface with a fixed boundary may have to fold,
+// e.g. the corners of a cushion cover; the pattern, not M, has to stay free of flips.)
+bool facesStayValid(const MatrixX3d& CP, const MatrixX3d& before, const MatrixX3d& after,
+                    double minAreaRatio) {
+  const double a2 = minAreaRatio * minAreaRatio;
+  for (int f = 0; f < before.rows(); ++f) {
+    if (!faceValid(before, after, f)) return false;
+    const double p2 = CP.row(f).squaredNorm();
+    if (after.row(f).squaredNorm() < a2 * p2 && before.row(f).squaredNorm() >= a2 * p2)
       return false;
+  }
   return true;
 }
 
@@ -76,7 +83,9 @@ SpMat stepMetric(const Patch& P, const MatrixX3d& X, const std::vector<int>& col
       const int f = t.edgeFaces(e, s);
       if (f < 0) continue;
       auto area = [&](const MatrixX3d& Y) {
-        return (Y.row(P.F(f, 1)) - Y.row(P.F(f, 0))).cross(Y.row(P.F(f, 2)) - Y.row(P.F(f, 0))).norm();
+        return (Y.row(P.F(f, 1)) - Y.row(P.F(f, 0)))
+            .cross(Y.row(P.F(f, 2)) - Y.row(P.F(f, 0)))
+            .norm();
       };
       q = std::max(q, area(P.V) / area(X));
     }
@@ -252,7 +261,7 @@ FlMeshResult legacyLeastNorm(const Patch& P, const FlMeshOptions& o, const Progr
       for (int k = 0; k <= o.lineSearchHalvings && slope > 0; ++k, step *= 0.5) {
         for (int i = 0; i < ni; ++i)
           Y.row(interior[i]) = X.row(interior[i]) + step * dx.segment<3>(3 * i).transpose();
-        if (!facesStayValid(C0, C0, faceCross(Y, F))) continue;
+        if (!facesStayValid(C0, C0, faceCross(Y, F), 0.05)) continue;
         rY = angleResiduals(Y, F, interior);
         if (rY.squaredNorm() <= f0 - 1e-4 * step * slope) {
           accepted = true;
@@ -327,8 +336,9 @@ FlMeshResult makeFlattenable(const Patch& P, const FlMeshOptions& o, const Progr
   Eigen::SimplicialLLT<SpMat> metricSolver;
   Eigen::VectorXd dInvSqrt(3 * ni);  // D^-1/2 on the 3*#interior columns
   bool metricAnalysed = false;
+  double positionWeight = o.stepPositionWeight;  // lowered when progress is slow (see below)
   auto updateMetric = [&](const MatrixX3d& Xc) {
-    const SpMat H1 = stepMetric(P, Xc, columnOf, ni, o.stepPositionWeight, o.stepFairnessWeight);
+    const SpMat H1 = stepMetric(P, Xc, columnOf, ni, positionWeight, o.stepFairnessWeight);
     if (!metricAnalysed) {
       metricSolver.analyzePattern(H1);
       metricAnalysed = true;
@@ -353,7 +363,7 @@ FlMeshResult makeFlattenable(const Patch& P, const FlMeshOptions& o, const Progr
   // Returns false when the preconditioner cannot be factorised (mu too small).
   auto leastNormStep = [&](const SpMat& J, const SpMat& S0, double mu, Eigen::VectorXd& dx) {
     SpMat S = S0;
-    for (int i = 0; i < ni; ++i) S.coeffRef(i, i) += mu;
+    for (int i = 0; i < S.rows(); ++i) S.coeffRef(i, i) += mu;
     if (!analysed) {
       preconditioner.analyzePattern(S);
       analysed = true;
@@ -364,8 +374,10 @@ FlMeshResult makeFlattenable(const Patch& P, const FlMeshOptions& o, const Progr
     Eigen::VectorXd res = r - (J * applyMetricInverse(J.transpose() * lambda) + mu * lambda);
     Eigen::VectorXd z = preconditioner.solve(res), p = z;
     double rz = res.dot(z);
-    // Inexact Newton: a loose solve while far away, a tight one near convergence.
-    const double stop = std::clamp(r.norm(), o.linearTolerance, 1e-4) * r.norm();
+    // Inexact Newton with a fixed forcing term: each step removes about 90 % of the linearised
+    // residual. A tight solve near convergence (forcing term |r|, quadratic) took 3x the CG
+    // iterations for the same number of steps (measured on the dress front and the face).
+    const double stop = std::max(o.linearRelativeTolerance, o.linearTolerance) * r.norm();
     for (int k = 0; k < o.maxLinearIterations && res.norm() > stop; ++k) {
       const Eigen::VectorXd Ap = J * applyMetricInverse(J.transpose() * p) + mu * p;
       const double alpha = rz / p.dot(Ap);
@@ -381,17 +393,67 @@ FlMeshResult makeFlattenable(const Patch& P, const FlMeshOptions& o, const Progr
   };
 
   const MatrixX3d CP = faceCross(P.V, F);
-  double damping = o.damping;          // mu, relative to mean diag(J D^-1 J^T)
-  double radius = o.maxStepFraction;   // trust radius: max_v |step_v| / shortest edge at v
+  // Boundary caps: a boundary vertex whose angle sum reaches 2*pi unfolds onto itself (its fan
+  // overlaps in the pattern). theta_b <= cap_b is kept as an inequality by an active set: the
+  // boundary vertices at or over their cap join the least-norm system as extra rows (target
+  // cap_b - theta_b <= 0: pushed back when over, held when on it), chosen anew each iteration.
+  const Eigen::VectorXd thetaP = angleSums(P.V, F);
+  std::vector<double> cap(nv, std::numeric_limits<double>::infinity());
+  for (int b : t.boundaryLoop)
+    cap[b] = thetaP[b] < kTwoPi
+                 ? kTwoPi - std::min(o.boundaryAngleMargin, 0.5 * (kTwoPi - thetaP[b]))
+                 : thetaP[b];
+  std::vector<int> rows = interior;  // interior rows, then the active boundary rows
+  // Row residuals at Y for the current rows; `merit` is |r_interior|^2 plus the squared cap
+  // violations of ALL boundary vertices (equal to |r|^2 when every violator is a row).
+  auto rowResiduals = [&](const MatrixX3d& Y, double& merit) {
+    const Eigen::VectorXd theta = angleSums(Y, F);
+    Eigen::VectorXd rr(rows.size());
+    for (std::size_t i = 0; i < rows.size(); ++i)
+      rr[i] = static_cast<int>(i) < ni ? kTwoPi - theta[rows[i]]
+                                       : std::min(0.0, cap[rows[i]] - theta[rows[i]]);
+    merit = rr.head(ni).squaredNorm();
+    for (int b : t.boundaryLoop) merit += std::pow(std::max(0.0, theta[b] - cap[b]), 2);
+    return rr;
+  };
+  auto chooseRows = [&](const MatrixX3d& Y) {
+    const Eigen::VectorXd theta = angleSums(Y, F);
+    std::vector<int> next = interior;
+    for (int b : t.boundaryLoop)
+      if (theta[b] > cap[b] - 1e-6) next.push_back(b);
+    if (next != rows) {
+      rows.swap(next);
+      analysed = false;  // the dual system's pattern changed
+    }
+  };
+  double merit = 0;
+  std::vector<double> normHistory;    // |r| before each accepted step
+  int lastSwitch = 0;                 // step at which the metric was last made smoother
+  double damping = o.damping;         // mu, relative to mean diag(J D^-1 J^T)
+  double radius = o.maxStepFraction;  // trust radius: max_v |step_v| / shortest edge at v
   for (int it = 0;;) {
+    chooseRows(X);  // every boundary vertex over its cap is a row: res covers the violations
+    r = rowResiduals(X, merit);
     const double res = maxAbs(r);
-    if (static_cast<int>(result.residualHistory.size()) == it) result.residualHistory.push_back(res);
+    if (static_cast<int>(result.residualHistory.size()) == it) {
+      result.residualHistory.push_back(res);
+      normHistory.push_back(std::sqrt(merit));
+    }
     if (res <= o.tolerance) {
       result.converged = true;
       break;
     }
-    // Stalled (the residual has not halved in 20 steps): leave it to the fallback.
-    if (it >= 40 && res > 0.5 * result.residualHistory[it - 20]) {
+    // Slow progress (|r| not halved over the last 10 steps): make the metric smoother (w_pos /10,
+    // down to minStepPositionWeight), so the steps spread over more edges and the trust region
+    // can grow. Patches that converge quickly keep the metric closest to P.
+    if (it - lastSwitch >= 10 && positionWeight > o.minStepPositionWeight &&
+        normHistory[it] > 0.5 * normHistory[it - 10]) {
+      positionWeight = std::max(o.minStepPositionWeight, 0.1 * positionWeight);
+      lastSwitch = it;
+    }
+    // Stalled: |r| has not dropped by 10 % over the last `stallWindow` steps with this metric.
+    if (it - lastSwitch >= o.stallWindow &&
+        normHistory[it] > 0.9 * normHistory[it - o.stallWindow]) {
       result.message = "the trust-region solver stalled";
       break;
     }
@@ -402,7 +464,7 @@ FlMeshResult makeFlattenable(const Patch& P, const FlMeshOptions& o, const Progr
     progress.report("fl_mesh", std::min(1.0, static_cast<double>(it) / o.maxIterations));
 
     updateMetric(X);
-    const SpMat J = angleSumJacobian(X, F, interior, columnOf, ni);
+    const SpMat J = angleSumJacobian(X, F, rows, columnOf, ni);
     const SpMat JD = J * dInvSqrt.asDiagonal();
     const SpMat S0 = JD * JD.transpose();
     const double scale = std::max(S0.diagonal().mean(), 1e-300);
@@ -423,28 +485,30 @@ FlMeshResult makeFlattenable(const Patch& P, const FlMeshOptions& o, const Progr
       m = std::max(m, dx.segment<3>(3 * i).norm() / shortest);
     }
     const Eigen::VectorXd Jdx = J * dx;
-    const double f0 = r.squaredNorm();
+    const double f0 = merit;
     const MatrixX3d C0 = faceCross(X, F);
     MatrixX3d Y = X;
     Eigen::VectorXd rY;
+    double meritY = 0;
     bool accepted = false;
     for (int k = 0; k < 3 && !accepted; ++k) {
       const double step = std::min(1.0, radius / m);
       for (int i = 0; i < ni; ++i)
         Y.row(interior[i]) = X.row(interior[i]) + step * dx.segment<3>(3 * i).transpose();
-      const MatrixX3d CY = faceCross(Y, F);
-      if (facesStayValid(CP, C0, CY)) {
-        rY = angleResiduals(Y, F, interior);
-        const double predicted = f0 - (r - step * Jdx).squaredNorm();
-        const double actual = f0 - rY.squaredNorm();
-        if (predicted > 0 && actual > 0.1 * predicted) {
-          accepted = true;
-          if (actual > 0.75 * predicted) {
-            if (step < 1) radius = std::max(radius, 2 * step * m);
-            damping = std::max(o.damping, damping / 10);
-          }
-          break;
+      const bool valid = facesStayValid(CP, C0, faceCross(Y, F), o.minAreaRatio);
+      double predicted = 0, actual = 0;
+      if (valid) {
+        rY = rowResiduals(Y, meritY);
+        predicted = f0 - (r - step * Jdx).squaredNorm();
+        actual = f0 - meritY;
+      }
+      if (valid && predicted > 0 && actual > 0.1 * predicted) {
+        accepted = true;
+        if (actual > 0.75 * predicted) {
+          if (step < 1) radius = std::max(radius, 2 * step * m);
+          damping = std::max(o.damping, damping / 10);
         }
+        break;
       }
       radius = 0.25 * step * m;
     }
@@ -469,15 +533,17 @@ FlMeshResult makeFlattenable(const Patch& P, const FlMeshOptions& o, const Progr
       const Eigen::MatrixXd dNew = shapeSolver.solve(d);
       MatrixX3d Z = Y;
       for (int i = 0; i < ni; ++i) Z.row(interior[i]) = P.V.row(interior[i]) + dNew.row(i);
-      if (facesStayValid(CP, faceCross(Y, F), faceCross(Z, F))) {
+      if (facesStayValid(CP, faceCross(Y, F), faceCross(Z, F), o.minAreaRatio)) {
         Y.swap(Z);
-        rY = angleResiduals(Y, F, interior);
+        rY = rowResiduals(Y, meritY);
       }
     }
     X.swap(Y);
     r.swap(rY);
+    merit = meritY;
   }
 
+  r = angleResiduals(X, F, interior);
   result.maxAngleResidual = maxAbs(r);
   result.maxDisplacement = nv ? (X - P.V).rowwise().norm().maxCoeff() : 0.0;
   result.V = std::move(X);

@@ -5,12 +5,12 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
-
 #include <cmath>
 #include <random>
 
 #include "flatfit/angle_sum.h"
 #include "flatfit/layout.h"
+#include "flatfit/metrics.h"
 #include "test_meshes.h"
 
 namespace flatfit {
@@ -103,6 +103,38 @@ TEST(FlMesh, ConvergesAndUnfoldsIsometrically) {
     const LayoutResult D = layoutPattern(r.V, P.F);
     EXPECT_LE(D.maxStrain, 1e-6) << name;
     EXPECT_EQ(D.flippedTriangles, 0) << name;
+    EXPECT_TRUE(checkPattern(D.U, P.F).valid()) << name;  // the torso's notch used to overlap
+  }
+}
+
+// Patches where the solver used to stall (a face at the collapse guard, steps shrinking to
+// nothing): a saddle and a sofa cushion cover whose corners have to fold. Both converge now and
+// unfold into a valid pattern.
+TEST(FlMesh, ConvergesOnSaddleAndFoldingCover) {
+  for (const char* name :
+       {"saddle_waist_garmentcode.obj", "furniture_sofa_cushion_cover_sofa3.obj"}) {
+    const Patch P = test::loadSample(name);
+    const FlMeshResult r = makeFlattenable(P);
+    EXPECT_TRUE(r.converged) << name << ": " << r.message;
+    EXPECT_LE(maxInteriorDefect(P, r.V), 1e-9) << name;
+    expectBoundaryBitwise(P, r.V);
+    const LayoutResult D = layoutPattern(r.V, P.F);
+    EXPECT_LE(D.maxStrain, 1e-6) << name;
+    EXPECT_TRUE(checkPattern(D.U, P.F).valid()) << name;
+  }
+}
+
+// The boundary caps: no boundary angle sum reaches 2*pi (the torso front has a notch at
+// 346 degrees in P, which the unconstrained solver pushed past 360).
+TEST(FlMesh, BoundaryAngleSumsStayBelowTwoPi) {
+  const Patch P = test::loadSample("body_torso_front_cgal_man.obj");
+  const FlMeshResult r = makeFlattenable(P);
+  ASSERT_TRUE(r.converged) << r.message;
+  const Eigen::VectorXd theta = angleSums(r.V, P.F), theta0 = angleSums(P.V, P.F);
+  const double margin = FlMeshOptions{}.boundaryAngleMargin;
+  for (int b : P.topology.boundaryLoop) {
+    const double cap = kTwoPi - std::min(margin, 0.5 * (kTwoPi - theta0[b]));
+    EXPECT_LE(theta[b], cap + 1e-9) << "boundary vertex " << b;
   }
 }
 
