@@ -16,10 +16,9 @@ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWI
 cmake --build "$build" -j"$(nproc)"
 
 # Left out under ASan (10-100x slower there; measured on 2 cores): the 1M-face validation/read
-# (its code paths run in the small cases too), the random-file reads (130 s: the readers are
-# OpenMesh's, uninstrumented, and scripts/fuzz.sh fuzzes them under ASan anyway) and the 1 % + 5 %
-# multiscale garment (72 s; the other multiscale tests cover the same code).
-SLOW_UNDER_ASAN='Robustness\.MillionFacePatchValidatesAndReads|Robustness\.RandomAndCorruptedFilesNeverCrashTheReaders|Multiscale\.GarmentSubdividedAtOneAndFivePercent'
+# (its code paths run in the small cases too) and the 1 % + 5 % multiscale garment (72 s; the
+# other multiscale tests cover the same code).
+SLOW_UNDER_ASAN='Robustness\.MillionFacePatchValidatesAndReads|Multiscale\.GarmentSubdividedAtOneAndFivePercent'
 # Third-party leaks only: fontconfig keeps its caches to the end of the process (PDF export).
 printf 'leak:libfontconfig.so\n' >"$build/lsan.supp"
 export LSAN_OPTIONS="suppressions=$PWD/$build/lsan.supp:print_suppressions=0"
