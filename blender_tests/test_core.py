@@ -200,6 +200,37 @@ def test_fit_patch_fit_error(monkeypatch):
         core.fit_patch(V, F)
 
 
+def test_fit_patch_fit_error_carries_the_best_effort_result(monkeypatch):
+    """A missed limit: the native FitError's best_effort (a result dict) becomes a FitResult."""
+    real = core._native_fit
+
+    def over_limit(V, F, options, progress):
+        out = real(V, F, options, progress)
+        err = core.native().FitError("could not reach the strain limit of 5 % (best 7 %)")
+        err.best_effort = out
+        raise err
+
+    monkeypatch.setattr(core, "_native_fit", over_limit)
+    V, F = _curved_grid(4)
+    with pytest.raises(core.FitError, match="strain limit") as info:
+        core.fit_patch(V, F, perturbations=0)
+    best = info.value.best_effort
+    assert isinstance(best, core.FitResult)
+    assert best.V.shape == V.shape and best.U.shape == (len(V), 2)
+    assert best.metrics["max_strain"] >= 0
+
+
+def test_fit_patch_fit_error_without_best_effort(monkeypatch):
+    def overlapping(V, F, options, progress):
+        raise core.native().FitError("the pattern overlaps itself")
+
+    monkeypatch.setattr(core, "_native_fit", overlapping)
+    V, F = _curved_grid(3)
+    with pytest.raises(core.FitError) as info:
+        core.fit_patch(V, F)
+    assert info.value.best_effort is None
+
+
 def test_scatter_rows_and_float32_positions():
     out = core.scatter_rows(np.array([[1.0, 2.0], [3.0, 4.0]]), [3, 1], 4, 0.0)
     assert out.tolist() == [[0, 0], [3, 4], [0, 0], [1, 2]]
