@@ -8,48 +8,19 @@
 #include <stdexcept>
 #include <vector>
 
+#include "text_tokens.h"
+
 namespace flatfit {
 namespace {
+
+using tokens::parseInteger;
+using tokens::parseReal;
+using tokens::quoted;
+using tokens::splitWords;
 
 [[noreturn]] void fail(const std::string& file, int line, const std::string& what) {
   throw std::runtime_error("cannot read '" + file + "': line " + std::to_string(line) + ": " +
                            what);
-}
-
-// A token for a message: quoted, shortened, or named by its first non-text byte.
-std::string quoted(std::string_view tok) {
-  for (unsigned char c : tok)
-    if (c < 0x20 || c >= 0x7f) {
-      char buf[48];
-      std::snprintf(buf, sizeof buf, c == 0 ? "a NUL byte" : "the byte 0x%02x", c);
-      return buf;
-    }
-  if (tok.size() > 24) return "'" + std::string(tok.substr(0, 24)) + "...'";
-  return "'" + std::string(tok) + "'";
-}
-
-bool parseInteger(std::string_view tok, long long& v) {
-  const char* b = tok.data();
-  const char* e = b + tok.size();
-  if (b != e && *b == '+') ++b;
-  if (b == e || *b == '+') return false;
-  const auto r = std::from_chars(b, e, v);
-  return r.ec == std::errc() && r.ptr == e;
-}
-
-// Locale-independent and exact (correctly rounded); overflow gives +-Inf like strtod.
-bool parseReal(std::string_view tok, double& v) {
-  const char* b = tok.data();
-  const char* e = b + tok.size();
-  if (b != e && *b == '+') ++b;
-  if (b == e || *b == '+') return false;
-  const auto r = std::from_chars(b, e, v);
-  if (r.ptr != e) return false;
-  if (r.ec == std::errc::result_out_of_range) {  // 1e400, 1e-400: what strtod gives
-    v = std::strtod(std::string(b, e).c_str(), nullptr);
-    return true;
-  }
-  return r.ec == std::errc();
 }
 
 // The significant lines of the file: comments (#) and blank lines dropped, split into words.
@@ -76,13 +47,7 @@ class Lines {
       const std::size_t hash = text.find('#');
       if (hash != std::string_view::npos) text = text.substr(0, hash);
       words.clear();
-      std::size_t i = 0;
-      while (i < text.size()) {
-        while (i < text.size() && (text[i] == ' ' || text[i] == '\t' || text[i] == '\r')) ++i;
-        const std::size_t start = i;
-        while (i < text.size() && text[i] != ' ' && text[i] != '\t' && text[i] != '\r') ++i;
-        if (i > start) words.push_back(text.substr(start, i - start));
-      }
+      splitWords(text, words);
       if (!words.empty()) return true;
     }
     return false;

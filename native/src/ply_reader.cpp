@@ -11,8 +11,15 @@
 #include <type_traits>
 #include <vector>
 
+#include "text_tokens.h"
+
 namespace flatfit {
 namespace {
+
+using tokens::parseInteger;
+using tokens::parseReal;
+using tokens::quoted;
+using tokens::splitWords;
 
 enum class Scalar { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64 };
 
@@ -114,59 +121,6 @@ struct Header {
 std::string lineAt(int line) { return "line " + std::to_string(line); }
 std::string byteAt(std::size_t byte) { return "byte " + std::to_string(byte); }
 
-// A token for a message: quoted, shortened, or named by its first non-text byte.
-std::string quoted(std::string_view tok) {
-  for (unsigned char c : tok)
-    if (c < 0x20 || c >= 0x7f) {
-      char buf[48];
-      std::snprintf(buf, sizeof buf, c == 0 ? "a NUL byte" : "the byte 0x%02x", c);
-      return buf;
-    }
-  if (tok.size() > 24) return "'" + std::string(tok.substr(0, 24)) + "...'";
-  return "'" + std::string(tok) + "'";
-}
-
-std::vector<std::string_view> splitWords(std::string_view line) {
-  std::vector<std::string_view> words;
-  std::size_t i = 0;
-  while (i < line.size()) {
-    while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
-    const std::size_t start = i;
-    while (i < line.size() && line[i] != ' ' && line[i] != '\t') ++i;
-    if (i > start) words.push_back(line.substr(start, i - start));
-  }
-  return words;
-}
-
-bool parseInteger(std::string_view tok, long long& v) {
-  const char* b = tok.data();
-  const char* e = b + tok.size();
-  if (b != e && *b == '+') ++b;
-  if (b == e || *b == '+') return false;
-  const auto r = std::from_chars(b, e, v);
-  return r.ec == std::errc() && r.ptr == e;
-}
-
-// Locale-independent and exact (correctly rounded to T); overflow gives +-Inf like strtod.
-template <class T>
-bool parseReal(std::string_view tok, T& v) {
-  const char* b = tok.data();
-  const char* e = b + tok.size();
-  if (b != e && *b == '+') ++b;
-  if (b == e || *b == '+') return false;
-  const auto r = std::from_chars(b, e, v);
-  if (r.ptr != e) return false;
-  if (r.ec == std::errc::result_out_of_range) {  // 1e400, 1e-400: what strtod gives
-    const std::string s(b, e);
-    if constexpr (sizeof(T) == sizeof(float))
-      v = std::strtof(s.c_str(), nullptr);
-    else
-      v = std::strtod(s.c_str(), nullptr);
-    return true;
-  }
-  return r.ec == std::errc();
-}
-
 bool scalarType(std::string_view word, Scalar& t) {
   for (const auto& s : kScalarNames)
     if (word == s.name) {
@@ -210,7 +164,8 @@ Header parseHeader(std::string_view bytes, const std::string& file) {
                  " (a PLY header is text): the file is damaged");
     }
     pos = nl == std::string_view::npos ? bytes.size() : nl + 1;
-    const auto words = splitWords(text);
+    std::vector<std::string_view> words;
+    splitWords(text, words);
     if (words.empty() || words[0] == "comment" || words[0] == "obj_info") continue;
     const std::string_view key = words[0];
     if (key == "format") {
