@@ -21,6 +21,8 @@ using Clock = std::chrono::steady_clock;
 // counts as flattenable (issue contract: an FL result has max strain <= 1e-6).
 constexpr double kFlStrain = 0.98e-6;
 constexpr double kTwoPi = 6.283185307179586476925286766559;
+// Step-metric position weight of the first FL attempt (fl_mesh.h: stepPositionWeight).
+constexpr double kCloseStepPositionWeight = 1.0;
 
 double secondsSince(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -125,7 +127,15 @@ Candidate runCandidate(const Patch& P, const ClosestPointQuery& onP, const Matri
   Pk.V = start;
 
   auto t0 = Clock::now();
-  const FlMeshResult fl = makeFlattenable(Pk, options.flMesh, progress);
+  // FL processing first with a step metric that keeps M0 close to P (a closer start for the fit:
+  // measured at 5 %, N* = 0, E/diagonal with weight 1 against 0.1: t-shirt front 0.00015 vs
+  // 0.00025, back 0.00012 vs 0.00019, sleeve 0.00021 vs 0.00043, shoe 0.0092 vs 0.016); where
+  // that stalls (the dress front), again with the smoother metric of options.flMesh.
+  FlMeshOptions closeFl = options.flMesh;
+  closeFl.stepPositionWeight = std::max(options.flMesh.stepPositionWeight, kCloseStepPositionWeight);
+  FlMeshResult fl = makeFlattenable(Pk, closeFl, progress);
+  if (!fl.converged && closeFl.stepPositionWeight > options.flMesh.stepPositionWeight)
+    fl = makeFlattenable(Pk, options.flMesh, progress);
   c.angleResidual = fl.maxAngleResidual;
   c.flConverged = fl.converged;
   const double flSeconds = secondsSince(t0);
