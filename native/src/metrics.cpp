@@ -86,6 +86,48 @@ bool polygonSelfIntersects(const MatrixX2d& U, const std::vector<int>& loop) {
   return false;
 }
 
+// boundaryGap with M's topology t already built.
+double boundaryGapOn(const Patch& P, const MatrixX3d& V, const Topology& t) {
+  std::vector<int> mb;
+  for (int v = 0; v < V.rows(); ++v)
+    if (t.isBoundaryVertex[v]) mb.push_back(v);
+  if (mb.empty()) return std::numeric_limits<double>::infinity();
+  double gap = 0;
+  for (int b : P.topology.boundaryLoop) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int m : mb) best = std::min(best, (V.row(m) - P.V.row(b)).squaredNorm());
+    gap = std::max(gap, std::sqrt(best));
+  }
+  return gap;
+}
+
+// checkPattern; `t`, when given, is the topology of F (built here only when needed otherwise).
+PatternValidity checkPatternOn(const MatrixX2d& U, const MatrixX3i& F, const Topology* t) {
+  PatternValidity r;
+  int positive = 0;
+  for (int f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector2d a = U.row(F(f, 0)), b = U.row(F(f, 1)), c = U.row(F(f, 2));
+    const double longest = std::max({(b - a).squaredNorm(), (c - b).squaredNorm(), (a - c).squaredNorm()});
+    const double twiceArea = orient(a, b, c);
+    if (longest == 0 || std::abs(twiceArea) <= 1e-12 * longest)
+      ++r.degenerate;
+    else if (twiceArea < 0)
+      ++r.flipped;
+    else
+      ++positive;
+  }
+  if (r.flipped > 0 && positive > 0) {
+    r.overlaps = true;  // a fold: neighbours of opposite orientation cover the same area
+    return r;
+  }
+  if (t) {
+    r.overlaps = polygonSelfIntersects(U, t->boundaryLoop);
+  } else {
+    r.overlaps = polygonSelfIntersects(U, buildTopology(static_cast<int>(U.rows()), F).boundaryLoop);
+  }
+  return r;
+}
+
 }  // namespace
 
 Eigen::VectorXd edgeStrains(const MatrixX3d& V, const MatrixX2d& U, const MatrixX2i& edges) {
@@ -166,41 +208,11 @@ ShapeError shapeError(const MatrixX3d& V, const MatrixX3i& F, const Patch& P,
 }
 
 double boundaryGap(const Patch& P, const MatrixX3d& V, const MatrixX3i& F) {
-  const Topology t = buildTopology(static_cast<int>(V.rows()), F);
-  std::vector<int> mb;
-  for (int v = 0; v < V.rows(); ++v)
-    if (t.isBoundaryVertex[v]) mb.push_back(v);
-  if (mb.empty()) return std::numeric_limits<double>::infinity();
-  double gap = 0;
-  for (int b : P.topology.boundaryLoop) {
-    double best = std::numeric_limits<double>::infinity();
-    for (int m : mb) best = std::min(best, (V.row(m) - P.V.row(b)).squaredNorm());
-    gap = std::max(gap, std::sqrt(best));
-  }
-  return gap;
+  return boundaryGapOn(P, V, buildTopology(static_cast<int>(V.rows()), F));
 }
 
 PatternValidity checkPattern(const MatrixX2d& U, const MatrixX3i& F) {
-  PatternValidity r;
-  int positive = 0;
-  for (int f = 0; f < F.rows(); ++f) {
-    const Eigen::Vector2d a = U.row(F(f, 0)), b = U.row(F(f, 1)), c = U.row(F(f, 2));
-    const double longest = std::max({(b - a).squaredNorm(), (c - b).squaredNorm(), (a - c).squaredNorm()});
-    const double twiceArea = orient(a, b, c);
-    if (longest == 0 || std::abs(twiceArea) <= 1e-12 * longest)
-      ++r.degenerate;
-    else if (twiceArea < 0)
-      ++r.flipped;
-    else
-      ++positive;
-  }
-  if (r.flipped > 0 && positive > 0) {
-    r.overlaps = true;  // a fold: neighbours of opposite orientation cover the same area
-    return r;
-  }
-  const Topology t = buildTopology(static_cast<int>(U.rows()), F);
-  r.overlaps = polygonSelfIntersects(U, t.boundaryLoop);
-  return r;
+  return checkPatternOn(U, F, nullptr);
 }
 
 Metrics evaluateResult(const Patch& P, const ClosestPointQuery& onP, const MatrixX3d& V,
@@ -226,10 +238,10 @@ Metrics evaluateResult(const Patch& P, const ClosestPointQuery& onP, const Matri
     m.meanStrain = m.edgeStrain.mean();
   }
   m.shape = shapeError(V, F, P, onP);
-  m.boundaryGap = boundaryGap(P, V, F);
+  m.boundaryGap = boundaryGapOn(P, V, t);  // t: the topology of (V, F), built once above
   const double diag = P.diagonal();
   m.boundaryGapOverDiagonal = diag > 0 ? m.boundaryGap / diag : 0;
-  m.pattern = checkPattern(U, F);
+  m.pattern = checkPatternOn(U, F, &t);
   return m;
 }
 
