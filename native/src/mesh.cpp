@@ -195,31 +195,52 @@ MeshCheck checkPatch(const MatrixX3d& V, const MatrixX3i& F) {
     }
   }
 
-  // Edges: non-manifold (3+ faces) and orientation (a directed half-edge used twice).
-  std::unordered_map<std::uint64_t, std::vector<int>> undirected;  // min,max -> faces
-  std::unordered_map<std::uint64_t, int> directed;                   // a->b -> face
-  undirected.reserve(3 * nf);
-  directed.reserve(3 * nf);
-  std::vector<int> orientFaces, orientVerts;
+  // Edges: non-manifold (3+ faces) and orientation (a directed half-edge used twice). The
+  // half-edges h = 3 f + k (corner k to corner k + 1 of face f) sorted by undirected edge, then
+  // by h: each edge is one run, its faces in increasing order.
+  std::vector<std::pair<std::uint64_t, int>> half(3 * static_cast<std::size_t>(nf));
   for (int f = 0; f < nf; ++f)
     for (int k = 0; k < 3; ++k) {
       const int a = F(f, k), b = F(f, (k + 1) % 3);
-      undirected[key(std::min(a, b), std::max(a, b))].push_back(f);
-      auto [it, inserted] = directed.emplace(key(a, b), f);
-      if (!inserted) {
-        orientFaces.push_back(it->second);
-        orientFaces.push_back(f);
-        orientVerts.push_back(a);
-        orientVerts.push_back(b);
+      half[3 * f + k] = {key(std::min(a, b), std::max(a, b)), 3 * f + k};
+    }
+  std::sort(half.begin(), half.end());
+  const auto from = [&](int h) { return F(h / 3, h % 3); };
+  const auto to = [&](int h) { return F(h / 3, (h % 3 + 1) % 3); };
+  std::vector<int> opposite(3 * static_cast<std::size_t>(nf), -1);  // twin half-edge, -1 on the boundary
+  int numEdges = 0;
+  std::vector<int> orientFaces, orientVerts, nmVerts, nmFaces;
+  for (std::size_t i = 0; i < half.size();) {
+    std::size_t j = i + 1;
+    while (j < half.size() && half[j].first == half[i].first) ++j;
+    ++numEdges;
+    if (j - i > 2) {
+      nmVerts.push_back(static_cast<int>(half[i].first >> 32));
+      nmVerts.push_back(static_cast<int>(half[i].first & 0xffffffffu));
+      for (std::size_t s = i; s < j; ++s) nmFaces.push_back(half[s].second / 3);
+    }
+    // A half-edge repeated in the same direction: paired with the first face that has it.
+    for (std::size_t t = i + 1; t < j; ++t)
+      for (std::size_t s = i; s < t; ++s) {
+        const int hs = half[s].second, ht = half[t].second;
+        if (from(hs) != from(ht)) continue;
+        const bool firstOfDirection = [&] {
+          for (std::size_t r = i; r < s; ++r)
+            if (from(half[r].second) == from(hs)) return false;
+          return true;
+        }();
+        if (!firstOfDirection) continue;
+        orientFaces.push_back(hs / 3);
+        orientFaces.push_back(ht / 3);
+        orientVerts.push_back(from(ht));
+        orientVerts.push_back(to(ht));
       }
+    if (j - i == 2) {
+      opposite[half[i].second] = half[i + 1].second;
+      opposite[half[i + 1].second] = half[i].second;
     }
-  std::vector<int> nmVerts, nmFaces;
-  for (const auto& kv : undirected)
-    if (kv.second.size() > 2) {
-      nmVerts.push_back(static_cast<int>(kv.first >> 32));
-      nmVerts.push_back(static_cast<int>(kv.first & 0xffffffffu));
-      nmFaces.insert(nmFaces.end(), kv.second.begin(), kv.second.end());
-    }
+    i = j;
+  }
   auto sortUnique = [](std::vector<int>& v) {
     std::sort(v.begin(), v.end());
     v.erase(std::unique(v.begin(), v.end()), v.end());
@@ -243,47 +264,40 @@ MeshCheck checkPatch(const MatrixX3d& V, const MatrixX3i& F) {
                     "Recalculate normals (Mesh > Normals > Recalculate Outside).",
                 orientVerts, orientFaces);
   }
+  // From here every edge has one or two faces, and two faces have opposite half-edges.
 
   // Non-manifold vertices: the faces around a vertex must form a single fan. Walk the fan
-  // through the corner structure: around v, face f with corner (v -> b) continues into the face
-  // that has the half-edge (b -> v).
+  // through the twins: around v, face f with corner k (v -> next, prev -> v) continues into the
+  // faces of the twins of those two half-edges.
   {
-    std::vector<int> cornerStart(nv + 1, 0);
+    std::vector<int> faceCount(nv, 0);
     for (int f = 0; f < nf; ++f)
-      for (int k = 0; k < 3; ++k) ++cornerStart[F(f, k) + 1];
-    for (int v = 0; v < nv; ++v) cornerStart[v + 1] += cornerStart[v];
-    std::vector<int> corners(3 * nf), fill(cornerStart.begin(), cornerStart.end() - 1);
-    for (int f = 0; f < nf; ++f)
-      for (int k = 0; k < 3; ++k) corners[fill[F(f, k)]++] = 3 * f + k;
-    std::unordered_map<int, int> faceAt;  // scratch: face -> visited
+      for (int k = 0; k < 3; ++k) ++faceCount[F(f, k)];
+    std::vector<int> firstFace(nv, -1);
+    for (int f = nf - 1; f >= 0; --f)
+      for (int k = 0; k < 3; ++k) firstFace[F(f, k)] = f;
+    std::vector<int> visitedFor(nf, -1);  // face -> the vertex whose fan reached it
+    std::vector<int> stack;
     for (int v = 0; v < nv; ++v) {
-      const int n = cornerStart[v + 1] - cornerStart[v];
-      if (n == 0) continue;
-      // Count the faces reached from the first one by crossing edges around v (both ways).
-      faceAt.clear();
-      for (int i = cornerStart[v]; i < cornerStart[v + 1]; ++i) faceAt[corners[i] / 3] = 0;
-      std::vector<int> stack{corners[cornerStart[v]] / 3};
-      faceAt[stack[0]] = 1;
+      if (faceCount[v] == 0) continue;
+      stack.assign(1, firstFace[v]);
+      visitedFor[firstFace[v]] = v;
       int reached = 1;
       while (!stack.empty()) {
         const int f = stack.back();
         stack.pop_back();
         for (int k = 0; k < 3; ++k) {
           if (F(f, k) != v) continue;
-          const int next = F(f, (k + 1) % 3), prev = F(f, (k + 2) % 3);
-          for (auto [a, b] : {std::pair{next, v}, std::pair{v, prev}}) {
-            auto it = directed.find(key(a, b));
-            if (it == directed.end()) continue;
-            auto jt = faceAt.find(it->second);
-            if (jt != faceAt.end() && !jt->second) {
-              jt->second = 1;
-              ++reached;
-              stack.push_back(it->second);
-            }
+          for (int h : {3 * f + k, 3 * f + (k + 2) % 3}) {
+            const int o = opposite[h];
+            if (o < 0 || visitedFor[o / 3] == v) continue;
+            visitedFor[o / 3] = v;
+            ++reached;
+            stack.push_back(o / 3);
           }
         }
       }
-      if (reached != n) badVerts.push_back(v);
+      if (reached != faceCount[v]) badVerts.push_back(v);
     }
     if (!badVerts.empty())
       return fail(MeshProblem::NonManifoldVertex,
@@ -295,8 +309,8 @@ MeshCheck checkPatch(const MatrixX3d& V, const MatrixX3i& F) {
 
   // Connected components (through shared edges).
   DisjointSets sets(nf);
-  for (const auto& kv : undirected)
-    if (kv.second.size() == 2) sets.unite(kv.second[0], kv.second[1]);
+  for (int h = 0; h < 3 * nf; ++h)
+    if (opposite[h] > h) sets.unite(h / 3, opposite[h] / 3);
   {
     std::unordered_map<int, int> sizes;
     for (int f = 0; f < nf; ++f) ++sizes[sets.find(f)];
@@ -318,10 +332,8 @@ MeshCheck checkPatch(const MatrixX3d& V, const MatrixX3i& F) {
 
   // Boundary loops.
   std::unordered_map<int, int> nextOnBoundary;
-  for (const auto& kv : directed) {
-    const int a = static_cast<int>(kv.first >> 32), b = static_cast<int>(kv.first & 0xffffffffu);
-    if (!directed.count(key(b, a))) nextOnBoundary[a] = b;
-  }
+  for (int h = 0; h < 3 * nf; ++h)
+    if (opposite[h] < 0) nextOnBoundary[from(h)] = to(h);
   if (nextOnBoundary.empty())
     return fail(MeshProblem::Closed,
                 "The mesh is closed (it has no boundary). flatfit needs an open, disk-shaped "
@@ -344,7 +356,7 @@ MeshCheck checkPatch(const MatrixX3d& V, const MatrixX3i& F) {
 
   // Euler characteristic of a disk is 1; anything else means handles.
   const int usedVerts = static_cast<int>(std::count(referenced.begin(), referenced.end(), 1));
-  const int chi = usedVerts - static_cast<int>(undirected.size()) + nf;
+  const int chi = usedVerts - numEdges + nf;
   if (chi != 1)
     return fail(MeshProblem::NotADisk,
                 "The patch is not a topological disk (V - E + F = " + std::to_string(chi) +
