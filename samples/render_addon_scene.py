@@ -32,18 +32,6 @@ def parse(argv):
     return p.parse_args(argv)
 
 
-def read_obj(path):
-    verts, faces = [], []
-    with open(path, encoding="utf-8", errors="replace") as fh:
-        for line in fh:
-            parts = line.split()
-            if parts and parts[0] == "v":
-                verts.append([float(x) for x in parts[1:4]])
-            elif parts and parts[0] == "f":
-                faces.append([int(t.split("/")[0]) - 1 for t in parts[1:]])
-    return np.array(verts), faces
-
-
 def seam_path(V, edges, boundary):
     """Vertex path of the seam: Dijkstra over edge lengths, boundary edges 20 times dearer."""
     bverts = np.flatnonzero(boundary)
@@ -83,10 +71,12 @@ def main(argv):
     sample = next(p for p in (os.path.join(REPO, "samples", args.sample),
                               os.path.join(REPO, "..", "shared", "samples", args.sample))
                   if os.path.isfile(p))
-    V, faces = read_obj(sample)
+    sys.path.insert(0, os.path.join(REPO, "scripts"))
+    import render  # scripts/render.py
+    V, faces = render.read_patch_obj(sample)
     name = os.path.splitext(args.sample)[0].split("_")[1]
     me = bpy.data.meshes.new(name)
-    me.from_pydata(V.tolist(), [], faces)
+    me.from_pydata(V.tolist(), [], faces.tolist())
     me.update()
     obj = bpy.data.objects.new(name, me)
     bpy.context.scene.collection.objects.link(obj)
@@ -97,7 +87,7 @@ def main(argv):
     ev = np.empty(2 * len(me.edges), dtype=np.int64)
     me.edges.foreach_get("vertices", ev)
     ev = ev.reshape(-1, 2)
-    tri = np.array([f for f in faces if len(f) == 3])
+    tri = faces
     e_all = np.sort(np.vstack([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1)
     uniq, count = np.unique(e_all, axis=0, return_counts=True)
     boundary = np.zeros(len(V), dtype=bool)
