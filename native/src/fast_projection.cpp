@@ -64,6 +64,7 @@ struct FastProjection::Impl {
   // order it induces, so its systems need no ordering of their own (the fill of an induced order
   // on a subgraph is at most that of the whole graph's order).
   std::vector<int> elimination;  // position -> edge
+  std::vector<int> position;     // edge -> position
 
   void buildOrder() {
     const int ne = static_cast<int>(edges.rows());
@@ -75,6 +76,8 @@ struct FastProjection::Impl {
     Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> order;  // position -> edge
     Eigen::AMDOrdering<int>()(pattern, order);
     elimination.assign(order.indices().data(), order.indices().data() + ne);
+    position.resize(ne);
+    for (int k = 0; k < ne; ++k) position[elimination[k]] = k;
   }
 
   void buildPairs() {
@@ -97,8 +100,6 @@ struct FastProjection::Impl {
   // reuses the pattern analysed once.
   Eigen::VectorXd solveAll(const Eigen::MatrixX3d& g, const Eigen::VectorXd& C) {
     const int ne = static_cast<int>(edges.rows());
-    std::vector<int> position(ne);
-    for (int k = 0; k < ne; ++k) position[elimination[k]] = k;
     if (!analysed) {
       std::vector<Eigen::Triplet<double>> t;
       for (int e = 0; e < ne; ++e) t.emplace_back(e, e, 1.0);
