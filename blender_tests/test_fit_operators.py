@@ -446,11 +446,33 @@ def test_settings_defaults(addon):
     assert kwargs == dict(method="auto", max_strain=pytest.approx(0.05),
                           fit_tolerance=pytest.approx(0.10), w1=pytest.approx(0.01),
                           w2=pytest.approx(1.0), bending=0.0, perturbations=10, seed=1,
-                          perturb_magnitude=pytest.approx(0.03), anchors=0)
+                          perturb_magnitude=pytest.approx(0.03), anchors=0, constrained_stages=4,
+                          remesh_levels=0, inflation_levels=0)
+    assert kwargs == core_defaults(addon, kwargs)
     fl = bpy.types.MESH_OT_flatfit_fl_mesh
     assert fl.fit_kwargs(fl, s)["method"] == "fl"
     for cls in (bpy.types.MESH_OT_flatfit_fit, bpy.types.MESH_OT_flatfit_fl_mesh):
         assert cls.bl_options == {'REGISTER', 'UNDO'}
+
+
+def core_defaults(addon, kwargs):
+    """core.fit_options' own defaults for the keys of kwargs (method and strain as given): the
+    panel's defaults are the library's."""
+    import inspect
+    params = inspect.signature(addon.core.fit_options).parameters
+    return {k: (v if k in ("method", "max_strain") else pytest.approx(params[k].default))
+            for k, v in kwargs.items()}
+
+
+def test_zero_perturbation_size_is_accepted(addon):
+    s = bpy.context.scene.flatfit
+    s.perturb_magnitude = 0.0
+    op = bpy.types.MESH_OT_flatfit_fit
+    assert op.fit_kwargs(op, s)["perturb_magnitude"] == 0.0
+    V, quads = paraboloid(4)
+    helpers.make_object("no_perturbation", V, quads)
+    result, message = run_op("flatfit_fit")
+    assert result == {'FINISHED'}, message
 
 
 def test_panels_draw_buttons_results_and_advanced(addon):
@@ -486,8 +508,11 @@ def test_panels_draw_buttons_results_and_advanced(addon):
 
     adv = bpy.types.VIEW3D_PT_flatfit_advanced
     assert adv.bl_parent_id == "VIEW3D_PT_flatfit_fit" and adv.bl_options == {'DEFAULT_CLOSED'}
-    props = [args[1] for name, args, _ in draw(adv).log if name == "prop"]
-    assert props == ["fit_tolerance", "w1", "w2", "bending", "perturb_magnitude", "anchors"]
+    log = draw(adv).log
+    props = [args[1] for name, args, _ in log if name == "prop"]
+    assert props == ["fit_tolerance", "w1", "w2", "bending", "perturb_magnitude", "anchors",
+                     "constrained_stages", "remesh_levels", "inflation_levels"]
+    assert ("column", (), {"heading": "Multiscale", "align": True}) in log
 
 
 # --- the interactive path, driven by hand (headless Blender has no event loop) ----------------

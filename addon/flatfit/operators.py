@@ -337,8 +337,10 @@ class FitOperatorBase:
                     fit_tolerance=core.strain_fraction(settings.fit_tolerance),
                     w1=settings.w1, w2=settings.w2, bending=settings.bending,
                     perturbations=settings.perturbations, seed=settings.seed,
-                    perturb_magnitude=core.strain_fraction(settings.perturb_magnitude),
-                    anchors=settings.anchors)
+                    perturb_magnitude=settings.perturb_magnitude / 100.0,
+                    anchors=settings.anchors, constrained_stages=settings.constrained_stages,
+                    remesh_levels=settings.remesh_levels,
+                    inflation_levels=settings.inflation_levels)
 
     def prepare(self, context):
         """A FitJob for the active object, or None after reporting why not. Changes nothing."""

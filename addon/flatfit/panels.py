@@ -200,6 +200,10 @@ def _length(units, value):
 
 
 class VIEW3D_PT_flatfit_advanced(FlatfitPanelMixin, bpy.types.Panel):
+    """Advanced (collapsed, under Fit): the fitting weights and tolerance, the perturbation's
+    size and anchors, the constrained fitting's stages and the optional multiscale refinement
+    steps."""
+
     bl_label = "Advanced"
     bl_idname = "VIEW3D_PT_flatfit_advanced"
     bl_parent_id = "VIEW3D_PT_flatfit_fit"
@@ -210,8 +214,13 @@ class VIEW3D_PT_flatfit_advanced(FlatfitPanelMixin, bpy.types.Panel):
         layout.use_property_split = True
         layout.use_property_decorate = False
         settings = context.scene.flatfit
-        for name in ("fit_tolerance", "w1", "w2", "bending", "perturb_magnitude", "anchors"):
+        for name in ("fit_tolerance", "w1", "w2", "bending", "perturb_magnitude", "anchors",
+                     "constrained_stages"):
             layout.prop(settings, name)
+        col = layout.column(heading="Multiscale", align=True)
+        col.active = settings.method != 'DIRECT'  # shown dimmed where they cannot apply
+        col.prop(settings, "remesh_levels")
+        col.prop(settings, "inflation_levels")
 
 
 def _wrapped_label(layout, text, context, width_chars=None):

@@ -123,7 +123,7 @@ class FLATFIT_PG_settings(bpy.types.PropertyGroup):
         description="Sets Max Strain to what the material allows (Custom: your own value)")
     method: EnumProperty(
         name="Method",
-        items=[('AUTO', "Auto", "Multiscale for dense patches (a few thousand faces and more), "
+        items=[('AUTO', "Auto", "Multiscale for dense patches (more than 20,000 triangles), "
                 "else Direct"),
                ('DIRECT', "Direct", "Fit every vertex directly (paper Sec. 2); patches up to a "
                 "few thousand faces"),
@@ -193,6 +193,29 @@ class FLATFIT_PG_settings(bpy.types.PropertyGroup):
         name="Anchors",
         description="Perturbation anchors by farthest-point sampling (0 = about sqrt of the vertex count)",
         default=0, min=0, max=10000, soft_max=200)
+    constrained_stages: IntProperty(
+        name="Constrained Stages",
+        description=("Stages of the final strain-constrained fitting, which moves the result "
+                     "toward the input while every edge stays within Max Strain (0 = off: the "
+                     "relaxed result is kept). Each stage weights the distance to the input ten "
+                     "times more and takes up to 12 Newton steps; the default 4 made fits "
+                     "1.2-1.4 times as long as with 0. Used by method Direct and by the coarse "
+                     "fit of Multiscale"),
+        default=4, min=0, max=10)
+    remesh_levels: IntProperty(
+        name="Remesh Levels",
+        description=("Multiscale only (Method Multiscale, or Auto above 20,000 triangles): "
+                     "area-equalising remeshing of the pattern at refinement levels 1 to N "
+                     "(0 = off). Evens out uneven triangles; adds about 10 % triangles and "
+                     "25-70 % time; measured slightly further from the input at 1 % strain"),
+        default=0, min=0, max=8, soft_max=3)
+    inflation_levels: IntProperty(
+        name="Inflation Levels",
+        description=("Multiscale only (Method Multiscale, or Auto above 20,000 triangles): "
+                     "V-spring inflation of the surface at refinement levels 1 to N (0 = off). "
+                     "Measured closer to the input at 5 % strain, further at 1 %; 30-70 % more "
+                     "time"),
+        default=0, min=0, max=8, soft_max=3)
     last_fit: PointerProperty(
         type=FLATFIT_PG_fit_result, name="Last Fit",
         description="Figures of the last successful fit (read only: written by the operators)")
