@@ -178,10 +178,13 @@ def render(args):
     lo, hi = both.min(axis=0), both.max(axis=0)
     height = hi[2] - lo[2]
     caption = 0.045 * max(hi[0] - lo[0], 2 * height)
-    text_object(bpy, mesh_io, "3D result", ((M_view[:, 0].min() + M_view[:, 0].max()) / 2,
-                                            -1e-3 * height, lo[2] - 1.6 * caption), caption)
-    text_object(bpy, mesh_io, "flat pattern (same scale)",
-                ((Ud[:, 0].min() + Ud[:, 0].max()) / 2, -1e-3 * height, lo[2] - 1.6 * caption), caption)
+    # The labels fit under their parts (a character is about 0.4 of the text size wide): on a
+    # tall, narrow panel the caption size would run the two into each other.
+    labels = (("3D result", M_view[:, 0]), ("flat pattern (same scale)", Ud[:, 0]))
+    size = min([caption] + [(xs.max() - xs.min()) / (0.4 * len(text)) for text, xs in labels])
+    for text, xs in labels:
+        text_object(bpy, mesh_io, text, ((xs.min() + xs.max()) / 2, -1e-3 * height,
+                                         lo[2] - 1.6 * caption), size)
     limit_text = f"strain: blue 0 -> red {100 * args.max_strain:.3g} %"
     figures = f"max strain {100 * m['max_strain']:.2f} %, mean {100 * m['mean_strain']:.2f} %"
     if args.patch:

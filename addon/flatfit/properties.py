@@ -198,9 +198,9 @@ class FLATFIT_PG_settings(bpy.types.PropertyGroup):
         description=("Stages of the final strain-constrained fitting, which moves the result "
                      "toward the input while every edge stays within Max Strain (0 = off: the "
                      "relaxed result is kept). Each stage weights the distance to the input ten "
-                     "times more and takes up to 12 Newton steps; the default 4 made fits "
-                     "1.2-1.4 times as long as with 0. Used by method Direct and by the coarse "
-                     "fit of Multiscale"),
+                     "times more and takes up to 12 Newton steps; the default 4 added 0-10 % to "
+                     "the fit time of garment panels at 5 %, more on strongly curved patches. "
+                     "Used by method Direct and by the coarse fit of Multiscale"),
         default=4, min=0, max=10)
     remesh_levels: IntProperty(
         name="Remesh Levels",

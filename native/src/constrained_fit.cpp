@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "flatfit/boundary_contact.h"
 #include "flatfit/closest_point.h"
 #include "flatfit/metrics.h"
 
@@ -17,6 +18,9 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kEdgeDofs = 10;  // v_i (3), v_j (3), u_i (2), u_j (2)
+// f below which the solve does not start or stops: M within 1e-3 mean edge lengths of P (RMS),
+// far below anything a cutter or a renderer shows (the sleeve at 5 %: E / diagonal 6e-6).
+constexpr double kNegligibleFit = 1e-6;
 
 double signedArea(const MatrixX2d& U, const MatrixX3i& F, int f) {
   const Eigen::Vector2d a = U.row(F(f, 1)) - U.row(F(f, 0));
@@ -28,7 +32,13 @@ class Solver {
  public:
   Solver(const Patch& P, const ClosestPointQuery& onP, const MatrixX3d& V, const MatrixX2d& U,
          const ConstrainedFitOptions& options)
-      : P_(P), onP_(onP), o_(options), V_(V), U_(U), limit_((1 - options.margin) * options.maxStrain) {
+      : P_(P),
+        onP_(onP),
+        o_(options),
+        V_(V),
+        U_(U),
+        limit_((1 - options.margin) * options.maxStrain),
+        contact_(P.topology.boundaryLoop, U, options.contactWeight) {
     const int n = P.numVertices();
     const auto& interior = P.topology.interiorVertices;
     mIndex_.assign(n, -1);
@@ -70,8 +80,7 @@ class Solver {
     updateClosestPoints();
     r.initialFit = fitEnergy(V_);
     r.stopReason = "done";
-    // Nothing to gain where M is already within about 1e-4 edge lengths of P (RMS).
-    if (P_.topology.interiorVertices.empty() || !(r.initialFit > 1e-8)) {
+    if (P_.topology.interiorVertices.empty() || !(r.initialFit > kNegligibleFit)) {
       r.stopReason = "no_freedom";
       return finish(r);
     }
@@ -83,20 +92,11 @@ class Solver {
         progress.report("constrained_fit", static_cast<double>(stage * o_.iterationsPerStage + it) / total);
         if (r.iterations > 0) updateClosestPoints();
         const double before = objective(V_, U_, t);
-        const MatrixX3d lastV = V_;
-        const MatrixX2d lastU = U_;
+        if (fitEnergy(V_) < kNegligibleFit) return finish(r);
         const double after = step(t, before);
         if (!(after < before)) {
           if (stage == o_.stages - 1) r.stopReason = "stalled";
           break;
-        }
-        // The line search sees triangles only; where D's boundary runs into itself (the
-        // jumpsuit's legs at 5 %), the last step is undone and the solve ends there.
-        if (checkPattern(U_, P_.F).overlaps) {
-          V_ = lastV;
-          U_ = lastU;
-          r.stopReason = "overlap";
-          return finish(r);
         }
         ++r.iterations;
         if (before - after < o_.relativeTolerance * std::abs(before)) break;
@@ -161,7 +161,7 @@ class Solver {
       if (!(std::abs(sigma) < limit_)) return kInf;
       barrier -= std::log1p(-sigma * sigma / s2);
     }
-    return t * fitEnergy(V) + barrier + shapeEnergy(U) + foldEnergy(V);
+    return t * fitEnergy(V) + barrier + shapeEnergy(U) + foldEnergy(V) + contact_.value(U);
   }
 
   // sum_f mu (log(A_f / A_f0))^2 over D's triangles: keeps triangles from collapsing in M and D
@@ -352,12 +352,26 @@ class Solver {
         }
       }
     }
+    if (o_.contactWeight > 0) {
+      const int nInt3 = 3 * static_cast<int>(interior.size());
+      std::vector<Eigen::Matrix2d> block(U_.rows(), Eigen::Matrix2d::Zero());
+      contact_.addDerivatives(U_, g, nInt3, block);
+      for (int v = 0; v < U_.rows(); ++v) {
+        const int r = nInt3 + 2 * v;
+        entry(r, r) += block[v](0, 0);
+        entry(r + 1, r) += block[v](1, 0);
+        entry(r + 1, r + 1) += block[v](1, 1);
+      }
+    }
     double meanDiag = 0;
     for (int i = 0; i < numDofs_; ++i) meanDiag += h[diagSlot_[i]];
     meanDiag /= numDofs_;
     std::vector<double> diag(numDofs_);
     for (int i = 0; i < numDofs_; ++i) diag[i] = h[diagSlot_[i]];
     // Damping grows until a step is accepted (at most a few times), and shrinks after a full step.
+    // (Reusing a factorisation for a second step, as relax.cpp does, halved the cost but left
+    // worse results within the same step budget: the hemisphere at 1 % 0.079 -> 0.099, the
+    // torso at 5 % 0.0019 -> 0.0065 E / diagonal.)
     for (int attempt = 0; attempt < 4; ++attempt) {
       for (int i = 0; i < numDofs_; ++i) h[diagSlot_[i]] = diag[i] + damping_ * meanDiag;
       ldlt_.factorize(H_);
@@ -366,25 +380,32 @@ class Solver {
         continue;
       }
       const Eigen::VectorXd dx = -ldlt_.solve(g);
-      const double slope = g.dot(dx);
-      if (!(slope < 0)) {
-        damping_ *= 10;
-        continue;
-      }
-      double alpha = 1;
-      for (int k = 0; k < o_.maxLineSearchSteps; ++k, alpha *= 0.5) {
-        MatrixX3d V = V_;
-        MatrixX2d U = U_;
-        apply(dx, alpha, V, U);
-        const double value = objective(V, U, t);
-        if (value < kInf && value <= before + o_.armijo * alpha * slope) {
-          V_ = std::move(V);
-          U_ = std::move(U);
-          damping_ = alpha == 1 ? std::max(damping_ / 3, 1e-9) : std::min(damping_ * 3, 1e3);
-          return value;
-        }
-      }
+      const double value = lineSearch(dx, g.dot(dx), t, before);
+      if (value < before) return value;
       damping_ *= 10;
+    }
+    return before;
+  }
+
+  // Backtracking from the full step dx (slope = g . dx); moves (V_, U_) and returns the new
+  // objective, or returns `before` with nothing moved.
+  double lineSearch(const Eigen::VectorXd& dx, double slope, double t, double before) {
+    if (!(slope < 0)) return before;
+    double alpha = 1;
+    for (int k = 0; k < o_.maxLineSearchSteps; ++k, alpha *= 0.5) {
+      MatrixX3d V = V_;
+      MatrixX2d U = U_;
+      apply(dx, alpha, V, U);
+      const double value = objective(V, U, t);
+      // The barrier sees the outline at the step's ends only; a step that carries a vertex
+      // across a segment is rejected like one leaving the limit.
+      if (value < kInf && value <= before + o_.armijo * alpha * slope &&
+          !polygonSelfIntersects(U, P_.topology.boundaryLoop)) {
+        V_ = std::move(V);
+        U_ = std::move(U);
+        damping_ = alpha == 1 ? std::max(damping_ / 3, 1e-9) : std::min(damping_ * 3, 1e3);
+        return value;
+      }
     }
     return before;
   }
@@ -403,6 +424,7 @@ class Solver {
   MatrixX3d V_;
   MatrixX2d U_;
   double limit_;
+  BoundaryContact contact_;
   std::vector<int> mIndex_;
   int numDofs_ = 0;
   Eigen::VectorXd weight_;

@@ -36,8 +36,9 @@ bool segmentsIntersect(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const
          (o3 == 0 && onSegment(c, d, a)) || (o4 == 0 && onSegment(c, d, b));
 }
 
-// Whether the closed polygon `loop` (indices into U) intersects itself. Uniform grid over the
-// segments' bounding boxes, cell size ~ the mean segment length: O(B) expected.
+}  // namespace
+
+// Grid over the segments' bounding boxes, cell size ~ the mean segment length.
 bool polygonSelfIntersects(const MatrixX2d& U, const std::vector<int>& loop) {
   const int n = static_cast<int>(loop.size());
   if (n < 3) return true;
@@ -85,6 +86,8 @@ bool polygonSelfIntersects(const MatrixX2d& U, const std::vector<int>& loop) {
   }
   return false;
 }
+
+namespace {
 
 // boundaryGap with M's topology t already built.
 double boundaryGapOn(const Patch& P, const MatrixX3d& V, const Topology& t) {

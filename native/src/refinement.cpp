@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <thread>
 
@@ -300,7 +301,7 @@ SpringRelaxResult relaxSprings(PatternMesh& m, const SpringRelaxOptions& o, cons
           acc += (m.fixed[w] ? 1.0 : 0.5) * (len - goal) / len * d;
           ++count;
         }
-        next[v] = count ? Eigen::Vector3d(x + acc / count) : x;
+        next[v] = count ? Eigen::Vector3d(x + o.overRelaxation * acc / count) : x;
       }
       chunkMax[id] = std::max(std::sqrt(highest) - 1, 1 - std::sqrt(lowest));
     });
@@ -308,6 +309,7 @@ SpringRelaxResult relaxSprings(PatternMesh& m, const SpringRelaxOptions& o, cons
   };
 
   SpringRelaxResult r;
+  double best = std::numeric_limits<double>::infinity(), checkpoint = best;
   for (int it = 0;; ++it) {
     if (it % 16 == 0) progress.report("relax_springs", static_cast<double>(it) / std::max(o.maxIterations, 1));
     r.maxStrain = step();  // of X = the iterate after `it` steps
@@ -315,6 +317,11 @@ SpringRelaxResult relaxSprings(PatternMesh& m, const SpringRelaxOptions& o, cons
     r.iterations = it;
     r.converged = r.maxStrain <= target;
     if (r.converged || it == o.maxIterations) break;
+    best = std::min(best, r.maxStrain);
+    if (o.stallIterations > 0 && it % o.stallIterations == 0) {
+      if (it > 0 && !(best < checkpoint - 0.05 * (checkpoint - target))) break;  // stalled
+      checkpoint = best;
+    }
     X.swap(next);
   }
   for (int v = 0; v < nv; ++v) m.V.row(v) = X[v].transpose();

@@ -7,7 +7,7 @@
 // inside the limit:
 //
 //   minimise  t f(M) + sum_e -log(1 - sigma_e^2 / s_b^2) + mu sum_f log(A_f / A_f0)^2
-//             - nu sum_f log(cos theta_f)
+//             - nu sum_f log(cos theta_f) + kappa B(D)          (B: boundary_contact.h)
 //   f(M)    = sum_p a_p ((v_p - c_p) . n_p)^2 / (sum_p a_p l^2)   point-to-plane distance to P
 //   sigma_e = |v_i - v_j| / |u_i - u_j| - 1                       the project's strain, signed
 //
@@ -23,6 +23,8 @@
 // sigma = 0 the barrier is the spring energy sigma^2 / s_b^2, so it also keeps the mesh's
 // tangential shape. t starts at 2 #E / f(M0), where the barrier's bound on the gap to the
 // constrained optimum (2 #E / t) equals the starting error, and grows by `tGrowth` per stage.
+// The solve does not start, or ends, once f < 1e-6 (M within 1e-3 mean edge lengths of P, RMS):
+// the sleeve at 5 % took all 48 steps before (E / diagonal 6.1e-6), 13 with this rule (7.0e-6).
 // Why the area term: edge strains cannot see a triangle collapsing in M and D together; without
 // it such triangles blocked the line search (spot at 1 %: E / diagonal stuck at 0.0036 with the
 // term's weight 0, 0.0019 with 1, 0.0027 with 10; measured before the fold barrier existed).
@@ -41,10 +43,13 @@
 // damping (times the mean diagonal, adapted per step), sparse LDL^T (pattern analysed once),
 // backtracking line search that rejects steps leaving the limit, flipping (or shrinking below
 // 1e-3 of its area) a triangle of D or folding M, and requires Armijo decrease.
-// D's overlap (checkPattern) is checked after every step: a step that makes D run into itself is
-// undone and ends the solve. The caller compares E with the input's.
+// D's outline must not run into itself (the jumpsuit's legs at 5 %: without a guard the result
+// overlapped; undoing the first overlapping step and stopping there left E / diagonal at 0.0057,
+// 1.2x below the FL mesh's): a contact barrier between its boundary vertices and segments
+// (boundary_contact.h, weight kappa) joins the objective, and the line search rejects any step
+// after which the outline intersects itself. The caller compares E with the input's.
 // Cost per iteration: one closest-point query per vertex, O(E) assembly, one sparse LDL^T of
-// size 3 V_int + 2 V, one overlap test of D. Deterministic (sequential, fixed orderings).
+// size 3 V_int + 2 V, O(B) contact and outline tests per trial step. Deterministic (sequential, fixed orderings).
 #pragma once
 
 #include <string>
@@ -67,6 +72,7 @@ struct ConstrainedFitOptions {
   double armijo = 1e-4;             // sufficient-decrease constant
   double shapeWeight = 1;           // mu of the area term
   double foldWeight = 1;            // nu of the fold barrier
+  double contactWeight = 1;         // kappa of D's boundary contact barrier (boundary_contact.h)
 };
 
 struct ConstrainedFitResult {
@@ -76,7 +82,7 @@ struct ConstrainedFitResult {
   double initialFit = 0;      // f(M0)
   double fit = 0;             // f(M) with the last closest points
   double maxStrain = 0;       // over all edges, < (1 - margin) s
-  std::string stopReason;     // "done", "no_freedom", "stalled", "overlap" (D would overlap itself)
+  std::string stopReason;     // "done", "no_freedom", "stalled"
 };
 
 // V, U: a pair with max strain below (1 - margin) s over P's edges and M's boundary on P's.

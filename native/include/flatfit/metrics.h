@@ -68,6 +68,10 @@ struct PatternValidity {
 // adjacent triangles fold over each other, which is an overlap.
 PatternValidity checkPattern(const MatrixX2d& U, const MatrixX3i& F);
 
+// Whether the closed polygon `loop` (indices into U) intersects itself; touching counts.
+// Uniform grid over the segments: O(B) expected.
+bool polygonSelfIntersects(const MatrixX2d& U, const std::vector<int>& loop);
+
 struct Metrics {
   double maxStrain = 0, meanStrain = 0;
   int maxStrainEdge = -1;

@@ -18,6 +18,13 @@
 //   strain leaves the band `band * maxStrain`, so the fit keeps the strain budget it may use.
 //   The paper runs this on a GPU; here every iteration is a parallel gather over vertices on
 //   `threads` CPU threads (no write conflicts, deterministic whatever the thread count).
+//   Over-relaxed (omega = 1.8, as position-based solvers do with Jacobi constraint averaging):
+//   the saddle x3 (221k faces) at 1 % needed 1500 iterations at its finest level with omega = 1
+//   (the cap: 20 s), 275 with 1.8 (5.5 s), the same E / diagonal (0.00224); at 5 % 57 -> 12.
+//   A relaxation that stalls (the max strain's excess over the target shrinks by less than 5 %
+//   in `stallIterations`) stops early and leaves it to the safeguard: the dense shirt at 1 %
+//   spent 16 s at its finest level, every relaxation there running to the cap; with the stall
+//   test 6 s, at the same E / diagonal (0.00225).
 //   It stops when the max strain over the edges with a free endpoint (| |v|/|u| - 1 |) is <= (1 - margin) s
 //   (an edge between two fixed vertices cannot change; its strain is only reported).
 // - Safeguard: when the relaxation does not get there, the endpoints of the violating edges
@@ -83,6 +90,9 @@ struct SpringRelaxOptions {
   double margin = 0.03;     // stop at (1 - margin) s
   double band = 0.9;        // an edge is pulled back only when its strain exceeds band * s
   int maxIterations = 150;  // Jacobi iterations at most (the safeguard takes over after)
+  double overRelaxation = 1.8;  // omega: each free vertex moves omega times its mean correction
+  int stallIterations = 25;     // stop when the max strain's excess over the target shrank by
+                                // less than 5 % in this many iterations (0 = run to the cap)
   int threads = 0;          // 0 = hardware concurrency (meshes under 20k vertices run on one)
 };
 
