@@ -528,6 +528,26 @@ def test_batch_script(addon, tmp_path):
     assert not (tmp_path / "x.blend").exists()
 
 
+def test_batch_script_options(addon, tmp_path):
+    two_patch_object("Panels")
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "in.blend"), copy=True)
+    report = tmp_path / "r.json"
+    run = _run_batch(tmp_path, "--object", "Panels", "--max-strain", "0.05", "--out",
+                     str(tmp_path / "out.blend"), "--report", str(report), "--method", "direct",
+                     "--perturbations", "0", "--constrained-stages", "0", "--remesh-levels", "2",
+                     "--inflation-levels", "1")
+    assert run.returncode == 0, run.stdout + run.stderr
+    figures = json.loads(report.read_text())
+    assert figures["settings"] == {"perturbations": 0, "seed": 1, "constrained_stages": 0,
+                                   "remesh_levels": 2, "inflation_levels": 1}
+    assert figures["max_strain"] <= 0.05 + 1e-6
+
+    bad = _run_batch(tmp_path, "--object", "Panels", "--out", str(tmp_path / "x.blend"),
+                     "--constrained-stages", "-1")
+    assert bad.returncode == 2 and "--constrained-stages must be 0 or more" in bad.stderr
+    assert not (tmp_path / "x.blend").exists()
+
+
 def test_batch_script_fit_failure(addon, tmp_path):
     V = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], dtype=float)
     quads = [(0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5)]

@@ -3,6 +3,7 @@
     blender --background IN.blend --python samples/batch_fit.py -- \
         --object NAME --max-strain 0.05 --out OUT.blend [--obj OUT.obj] [--report R.json] \
         [--method auto|direct|multiscale|fl] [--perturbations 10] [--seed 1] \
+        [--constrained-stages 4] [--remesh-levels 0] [--inflation-levels 0] \
         [--keep-original] [--normalised-uv] [--pattern-object]
 
 Runs the add-on's Fit Flattenable (Make Flattenable with --method fl) on the object, exactly as
@@ -44,6 +45,12 @@ def parse(argv):
     p.add_argument("--method", choices=["auto", "direct", "multiscale", "fl"], default="auto")
     p.add_argument("--perturbations", type=int, default=None)
     p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--constrained-stages", type=int, default=None,
+                   help="barrier stages of the final strain-constrained fitting (0 = off)")
+    p.add_argument("--remesh-levels", type=int, default=None,
+                   help="multiscale: first levels with area-equalising remeshing (0 = off)")
+    p.add_argument("--inflation-levels", type=int, default=None,
+                   help="multiscale: first levels with V-spring inflation (0 = off)")
     p.add_argument("--keep-original", action="store_true",
                    help="write into a new object beside the original")
     p.add_argument("--normalised-uv", action="store_true", help="UV map in the 0-1 square")
@@ -51,6 +58,10 @@ def parse(argv):
     args = p.parse_args(argv)
     if not 0.0 < args.max_strain < 1.0:
         p.error(f"--max-strain is a fraction between 0 and 1 (0.05 = 5 %), got {args.max_strain}")
+    for name in ("perturbations", "constrained_stages", "remesh_levels", "inflation_levels"):
+        value = getattr(args, name)
+        if value is not None and value < 0:
+            p.error(f"--{name.replace('_', '-')} must be 0 or more, got {value}")
     return args
 
 
@@ -105,6 +116,10 @@ def configure(settings, args):
         settings.perturbations = args.perturbations
     if args.seed is not None:
         settings.seed = args.seed
+    for name in ("constrained_stages", "remesh_levels", "inflation_levels"):
+        value = getattr(args, name)
+        if value is not None:
+            setattr(settings, name, value)
     settings.keep_original = args.keep_original
     settings.uv_mode = 'NORMALISED' if args.normalised_uv else 'TRUE_SCALE'
     settings.create_pattern = args.pattern_object
@@ -159,6 +174,8 @@ def main(argv):
             "num_faces": fit.num_faces, "fit_seconds": fit.seconds,
             "total_seconds": time.perf_counter() - start, "notes": fit.notes,
             "blend": out, "obj": os.path.abspath(args.obj) if args.obj else None,
+            "settings": {name: getattr(settings, name) for name in (
+                "perturbations", "seed", "constrained_stages", "remesh_levels", "inflation_levels")},
         }
         with open(args.report, "w", encoding="utf-8") as fh:
             json.dump(report, fh, indent=2)
