@@ -6,6 +6,7 @@
 #include <cmath>
 #include <numeric>
 #include <sstream>
+#include <stdexcept>
 #include <unordered_map>
 
 namespace flatfit {
@@ -64,6 +65,22 @@ std::vector<std::vector<int>> boundaryLoops(const std::unordered_map<int, int>& 
     loops.push_back(std::move(loop));
   }
   return loops;
+}
+
+// Sorts index tuples (std::array, first entry a vertex in [0, nv)) lexicographically: a counting
+// sort on the first entry, then std::sort within each short bucket. O(n) on meshes instead of
+// O(n log n): the edge and topology tables are rebuilt after every multiscale stage and for every
+// metric, and one full sort of the half-edges was 18 % of the saddle x3's fit (221k faces).
+template <std::size_t N>
+void sortByFirstVertex(std::vector<std::array<int, N>>& items, int nv) {
+  std::vector<int> start(nv + 1, 0);
+  for (const auto& x : items) ++start[x[0] + 1];
+  for (int v = 0; v < nv; ++v) start[v + 1] += start[v];
+  std::vector<std::array<int, N>> sorted(items.size());
+  std::vector<int> fill(start.begin(), start.end() - 1);
+  for (const auto& x : items) sorted[fill[x[0]]++] = x;
+  for (int v = 0; v < nv; ++v) std::sort(sorted.begin() + start[v], sorted.begin() + start[v + 1]);
+  items.swap(sorted);
 }
 
 }  // namespace
@@ -367,6 +384,7 @@ MeshCheck checkPatch(const MatrixX3d& V, const MatrixX3i& F) {
 }
 
 MatrixX2i uniqueEdges(const MatrixX3i& F) {
+  if (F.size() > 0 && F.minCoeff() < 0) throw std::invalid_argument("uniqueEdges: negative vertex index");
   std::vector<std::array<int, 2>> e;
   e.reserve(3 * F.rows());
   for (int f = 0; f < F.rows(); ++f)
@@ -374,7 +392,7 @@ MatrixX2i uniqueEdges(const MatrixX3i& F) {
       const int a = F(f, k), b = F(f, (k + 1) % 3);
       e.push_back({std::min(a, b), std::max(a, b)});
     }
-  std::sort(e.begin(), e.end());
+  sortByFirstVertex(e, F.size() > 0 ? F.maxCoeff() + 1 : 0);
   e.erase(std::unique(e.begin(), e.end()), e.end());
   MatrixX2i E(e.size(), 2);
   for (std::size_t i = 0; i < e.size(); ++i) E.row(i) << e[i][0], e[i][1];
@@ -390,7 +408,7 @@ Topology buildTopology(int nv, const MatrixX3i& F) {
       const int a = F(f, (k + 1) % 3), b = F(f, (k + 2) % 3);  // edge opposite corner k
       half[3 * f + k] = {std::min(a, b), std::max(a, b), f, k};
     }
-  std::sort(half.begin(), half.end());
+  sortByFirstVertex(half, nv);
   std::vector<std::array<int, 2>> edges;
   std::vector<std::array<int, 2>> edgeFaces;
   t.faceEdges.resize(nf, 3);

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <limits>
+#include <set>
+#include <utility>
 
 #include "test_meshes.h"
 
@@ -47,6 +49,27 @@ TEST(MeshCheck, TopologyTablesAreConsistent) {
       for (int k = 0; k < 3; ++k) found |= p.F(f, k) == a && p.F(f, (k + 1) % 3) == b;
     EXPECT_TRUE(found) << a << "->" << b;
   }
+}
+
+TEST(MeshCheck, UniqueEdgesAreSortedAndMatchTheTopology) {
+  const TriMesh m = grid(7, 4);
+  const Patch p = makePatch(m.V, m.F);
+  const MatrixX2i E = uniqueEdges(p.F);
+  std::set<std::pair<int, int>> expected;
+  for (int f = 0; f < p.numFaces(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int a = p.F(f, k), b = p.F(f, (k + 1) % 3);
+      expected.insert({std::min(a, b), std::max(a, b)});
+    }
+  ASSERT_EQ(E.rows(), static_cast<int>(expected.size()));
+  int row = 0;
+  for (const auto& [a, b] : expected) {  // lexicographic, as the set iterates
+    EXPECT_EQ(E(row, 0), a);
+    EXPECT_EQ(E(row, 1), b);
+    ++row;
+  }
+  EXPECT_EQ(E, p.topology.edges);
+  EXPECT_EQ(uniqueEdges(MatrixX3i(0, 3)).rows(), 0);
 }
 
 TEST(MeshCheck, EmptyMesh) {

@@ -75,7 +75,8 @@ struct Topology {
   bool isBoundaryEdge(int e) const { return edgeFaces(e, 1) < 0; }
 };
 
-// The unique edges (i < j, sorted) of any triangle soup.
+// The unique edges (i < j, sorted) of any triangle soup; a negative index throws
+// std::invalid_argument.
 MatrixX2i uniqueEdges(const MatrixX3i& F);
 
 // Builds the tables for a manifold, consistently oriented mesh with one boundary loop.
