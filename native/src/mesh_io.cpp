@@ -8,12 +8,15 @@
 #include <cstdlib>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <sstream>
+#include <string_view>
 #include <sys/stat.h>
 
 #include "flatfit/off_reader.h"
 #include "flatfit/ply_reader.h"
+#include "text_tokens.h"
 
 namespace flatfit {
 namespace {
@@ -103,65 +106,65 @@ struct Soup {
   std::vector<char> hasVertexUV;
 };
 
-Soup parseObj(const std::string& path) {
-  std::ifstream in(path);
+// Whole file in memory, lines as views, numbers by std::from_chars (text_tokens.h): a line-wise
+// istringstream took 0.9 s for the 8.7 MB saddle x3 (221k faces), more than its CVD coarsening.
+Soup parseObj(const std::string& bytes, const std::string& path) {
   Soup s;
   std::vector<Eigen::Vector3d>& points = s.mesh.points;
   std::vector<Eigen::Vector2d> texcoords;
   std::vector<int> cornerTex;  // texture index per corner, parallel to s.mesh.corners
-  std::string line;
   int lineNo = 0;
   auto bad = [&](const std::string& what) {
     return std::runtime_error("cannot read '" + path + "': line " + std::to_string(lineNo) + ": " + what);
   };
-  while (std::getline(in, line)) {
+  std::vector<std::string_view> words;
+  const std::string_view text(bytes);
+  for (std::size_t begin = 0; begin < text.size();) {
+    std::size_t end = text.find('\n', begin);
+    if (end == std::string_view::npos) end = text.size();
+    const std::string_view line = text.substr(begin, end - begin);
+    begin = end + 1;
     ++lineNo;
-    std::istringstream ls(line);
-    std::string tag;
-    if (!(ls >> tag) || tag[0] == '#') continue;
+    words.clear();
+    tokens::splitWords(line, words);
+    if (words.empty() || words[0][0] == '#') continue;
+    const std::string_view tag = words[0];
     if (tag == "v") {
+      if (words.size() < 4) throw bad("a vertex needs three coordinates");
       Eigen::Vector3d p;
-      std::string x[3];
-      if (!(ls >> x[0] >> x[1] >> x[2])) throw bad("a vertex needs three coordinates");
-      for (int k = 0; k < 3; ++k) {
-        char* end = nullptr;
-        p[k] = std::strtod(x[k].c_str(), &end);
-        if (end == x[k].c_str() || *end) throw bad("'" + x[k] + "' is not a number");
-      }
+      for (int k = 0; k < 3; ++k)
+        if (!tokens::parseReal(words[k + 1], p[k])) throw bad("'" + std::string(words[k + 1]) + "' is not a number");
       points.push_back(p);
     } else if (tag == "vt") {
       Eigen::Vector2d t(0, 0);
-      if (!(ls >> t[0])) throw bad("a texture coordinate needs a number");
-      ls >> t[1];
+      if (words.size() < 2 || !tokens::parseReal(words[1], t[0])) throw bad("a texture coordinate needs a number");
+      if (words.size() > 2 && !tokens::parseReal(words[2], t[1])) t[1] = 0;
       texcoords.push_back(t);
     } else if (tag == "f") {
-      std::vector<int> f, ft;
-      for (std::string corner; ls >> corner;) {
-        auto resolve = [&](const std::string& tok, std::size_t n) -> int {
-          char* end = nullptr;
-          const long i = std::strtol(tok.c_str(), &end, 10);
-          if (end == tok.c_str() || *end) throw bad("'" + corner + "' is not a face corner");
-          if (i > 0) return static_cast<int>(i - 1);
-          if (i < 0) return static_cast<int>(static_cast<long>(n) + i);
+      for (std::size_t w = 1; w < words.size(); ++w) {
+        const std::string_view corner = words[w];
+        auto resolve = [&](std::string_view tok, std::size_t n) -> int {
+          long long i = 0;
+          if (!tokens::parseInteger(tok, i)) throw bad("'" + std::string(corner) + "' is not a face corner");
+          if (i > 0) return i > std::numeric_limits<int>::max() ? -1 : static_cast<int>(i - 1);
+          if (i < 0) return -i > static_cast<long long>(n) ? -1 : static_cast<int>(static_cast<long long>(n) + i);
           return -1;  // index 0 is invalid in OBJ: left for validation to report
         };
         const auto slash = corner.find('/');
-        f.push_back(resolve(corner.substr(0, slash), points.size()));
+        s.mesh.corners.push_back(resolve(corner.substr(0, slash), points.size()));
         int t = -1;
-        if (slash != std::string::npos) {
+        if (slash != std::string_view::npos) {
           const auto slash2 = corner.find('/', slash + 1);
-          const std::string tt = corner.substr(slash + 1, slash2 == std::string::npos ? std::string::npos : slash2 - slash - 1);
+          const std::string_view tt =
+              corner.substr(slash + 1, slash2 == std::string_view::npos ? std::string_view::npos : slash2 - slash - 1);
           if (!tt.empty()) t = resolve(tt, texcoords.size());
         }
-        ft.push_back(t);
+        cornerTex.push_back(t);
       }
-      if (f.size() < 3) throw bad("a face needs at least three corners");
-      s.mesh.corners.insert(s.mesh.corners.end(), f.begin(), f.end());
+      if (words.size() < 4) throw bad("a face needs at least three corners");
       s.mesh.faceStart.push_back(static_cast<int>(s.mesh.corners.size()));
-      cornerTex.insert(cornerTex.end(), ft.begin(), ft.end());
     }
   }
-  if (in.bad()) throw std::runtime_error("cannot read '" + path + "': I/O error");
   s.vertexUV.assign(points.size(), Eigen::Vector2d(0, 0));
   s.hasVertexUV.assign(points.size(), 0);
   for (std::size_t c = 0; c < s.mesh.corners.size(); ++c) {
@@ -215,7 +218,7 @@ MeshData readMesh(const std::string& path, bool allowPolygons) {
                              "' (flatfit reads .obj, .ply, .off and .stl)");
 
   Soup soup;
-  if (ext == "obj") soup = parseObj(path);
+  if (ext == "obj") soup = parseObj(readFileBytes(path), path);
   else if (ext == "stl") soup = readStlWithOpenMesh(path);
   else if (ext == "ply") soup.mesh = readPly(readFileBytes(path), path);
   else soup.mesh = readOff(readFileBytes(path), path);
