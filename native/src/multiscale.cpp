@@ -133,7 +133,8 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   const std::size_t stagesBefore = result.stages.size();
   FitOptions direct = options;
   direct.method = "direct";
-  if (mo.coarsePerturbations >= 0) direct.perturbations = mo.coarsePerturbations;
+  if (mo.coarsePerturbations >= 0)
+    direct.perturbations = options.maxStrain < mo.coarsePerturbationsBelow ? mo.coarsePerturbations : 0;
   direct.relax.margin = std::max(direct.relax.margin, kCoarseRelaxMargin);
   direct.constrainedFit.margin = std::max(direct.constrainedFit.margin, kCoarseConstrainedMargin);
   for (;;) {

@@ -35,7 +35,13 @@ struct MultiscaleOptions {
                                    // or P itself as the coarse mesh when it is that small)
   int targetVertices = 0;       // vertices wanted in the result (0 = P's count)
   int levels = -1;              // refinement levels (-1 = chosen from the sizes above)
-  int coarsePerturbations = 4;  // N* of the coarse fit (-1 = FitOptions::perturbations)
+  // Perturbed copies of the coarse fit (N*; -1 = FitOptions::perturbations at every limit),
+  // used at strain limits below `coarsePerturbationsBelow` only. Measured: at 5 % four copies
+  // doubled the dense shirt front's CPU time (6.3 -> 14.4 s) for the same E/diagonal (the
+  // unperturbed candidate won; saddle x3 the same), at 1 % they lowered it (shirt 0.00239 ->
+  // 0.00225, saddle x3 0.00248 -> 0.00223).
+  int coarsePerturbations = 4;
+  double coarsePerturbationsBelow = 0.02;
   bool measureStages = true;    // E(M, P) after every stage (one closest-point pass each)
   BoundaryCoarseningOptions boundary;  // segmentLength 0 = coarse mean edge length
   CvdOptions cvd;                      // sites is set by the driver
