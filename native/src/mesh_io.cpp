@@ -147,7 +147,7 @@ Soup parseObj(const std::string& bytes, const std::string& path) {
           long long i = 0;
           if (!tokens::parseInteger(tok, i)) throw bad("'" + std::string(corner) + "' is not a face corner");
           if (i > 0) return i > std::numeric_limits<int>::max() ? -1 : static_cast<int>(i - 1);
-          if (i < 0) return -i > static_cast<long long>(n) ? -1 : static_cast<int>(static_cast<long long>(n) + i);
+          if (i < 0) return i < -static_cast<long long>(n) ? -1 : static_cast<int>(static_cast<long long>(n) + i);
           return -1;  // index 0 is invalid in OBJ: left for validation to report
         };
         const auto slash = corner.find('/');
