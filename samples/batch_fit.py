@@ -26,6 +26,8 @@ import time
 import bpy
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+# Whole-number panel settings a switch of the same name (--constrained-stages, ...) may set.
+SETTINGS = ("perturbations", "seed", "constrained_stages", "remesh_levels", "inflation_levels")
 
 
 class BatchError(Exception):
@@ -58,7 +60,7 @@ def parse(argv):
     args = p.parse_args(argv)
     if not 0.0 < args.max_strain < 1.0:
         p.error(f"--max-strain is a fraction between 0 and 1 (0.05 = 5 %), got {args.max_strain}")
-    for name in ("perturbations", "constrained_stages", "remesh_levels", "inflation_levels"):
+    for name in SETTINGS:
         value = getattr(args, name)
         if value is not None and value < 0:
             p.error(f"--{name.replace('_', '-')} must be 0 or more, got {value}")
@@ -112,11 +114,7 @@ def configure(settings, args):
     settings.max_strain = 100.0 * args.max_strain
     if args.method != "fl":
         settings.method = args.method.upper()
-    if args.perturbations is not None:
-        settings.perturbations = args.perturbations
-    if args.seed is not None:
-        settings.seed = args.seed
-    for name in ("constrained_stages", "remesh_levels", "inflation_levels"):
+    for name in SETTINGS:
         value = getattr(args, name)
         if value is not None:
             setattr(settings, name, value)
@@ -174,8 +172,7 @@ def main(argv):
             "num_faces": fit.num_faces, "fit_seconds": fit.seconds,
             "total_seconds": time.perf_counter() - start, "notes": fit.notes,
             "blend": out, "obj": os.path.abspath(args.obj) if args.obj else None,
-            "settings": {name: getattr(settings, name) for name in (
-                "perturbations", "seed", "constrained_stages", "remesh_levels", "inflation_levels")},
+            "settings": {name: getattr(settings, name) for name in SETTINGS},
         }
         with open(args.report, "w", encoding="utf-8") as fh:
             json.dump(report, fh, indent=2)
