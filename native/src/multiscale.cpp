@@ -7,6 +7,7 @@
 #include <cmath>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include "flatfit/closest_point.h"
 #include "flatfit/metrics.h"
@@ -124,9 +125,12 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   // The levels need strain to spare: the constrained fitting leaves the coarse edges near the
   // limit, stretched and compressed, so the split's new directions can exceed it (the dense
   // shirt front at 1 %: level 1 ended at 1.18 %). So the coarse fit is relaxed to 90 % of the
-  // limit and kept below 95 %, and where a level still cannot keep the limit, steps 3 and 4 are
-  // redone without the constrained fitting (the shirt at 1 % then passes with E / diagonal
-  // 0.0023; at 5 % the constrained coarse fit gives 0.00031 against 0.0016 without).
+  // limit and kept below 95 %, and where a level still cannot keep the limit, step 4 is redone
+  // from the relaxed coarse fit, without the constrained fitting (the shirt at 1 % then passes
+  // with E / diagonal 0.0023; at 5 % the constrained coarse fit gives 0.00031 against 0.0016
+  // without). Both coarse states come from one run of the direct pipeline; running it again for
+  // the fallback, as before, gave bitwise the same results 8-21 % slower at 1 %, where the
+  // fallback is common (the dense shirt front 7.2 -> 5.8 s, spot x4 10.0 -> 8.1 s).
   PatternMesh m;
   RefinementOptions ro = mo.refinement;
   ro.relax.maxStrain = options.maxStrain;
@@ -138,9 +142,17 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     direct.perturbations = options.maxStrain < mo.coarsePerturbationsBelow ? mo.coarsePerturbations : 0;
   direct.relax.margin = std::max(direct.relax.margin, kCoarseRelaxMargin);
   direct.constrainedFit.margin = std::max(direct.constrainedFit.margin, kCoarseConstrainedMargin);
-  for (;;) {
+  FitOptions relaxedOnly = direct;
+  relaxedOnly.constrainedFit.stages = 0;
+  const FitResult relaxedFit = fit(Ps, relaxedOnly, callback, &onP);
+  FitResult tightFit = relaxedFit;
+  tightenFit(Ps, onP, direct, progress, tightFit);
+  std::vector<const FitResult*> starts;  // the constrained coarse fit where it improved E, then the relaxed one
+  if (tightFit.stages.size() > relaxedFit.stages.size()) starts.push_back(&tightFit);
+  starts.push_back(&relaxedFit);
+  for (std::size_t attempt = 0;; ++attempt) {
+    const FitResult& coarseFit = *starts[attempt];
     result.stages.resize(stagesBefore);
-    const FitResult coarseFit = fit(Ps, direct, callback, &onP);
     for (StageReport s : coarseFit.stages) {
       s.name = "coarse_" + s.name;
       s.peakMemoryMiB = peakMemoryMiB();
@@ -171,8 +183,7 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       }
     }
     if (failure.empty()) break;
-    if (direct.constrainedFit.stages <= 0) throw FitError(failure);
-    direct.constrainedFit.stages = 0;
+    if (attempt + 1 == starts.size()) throw FitError(failure);
   }
 
   // 5. Boundary gap filling (Sec. 3.2) and a last relaxation for the fans' apexes.

@@ -229,26 +229,6 @@ FitResult winnerResult(const FitResult& reports, Candidate& winner, int k, bool 
   return r;
 }
 
-// Strain-constrained fitting of the winner (constrained_fit.h), kept where it lowers E and the
-// result keeps every promise (the stage itself never leaves the limit or lets D flip or overlap;
-// the check here is the guard rail every result passes).
-void tighten(const Patch& P, const ClosestPointQuery& onP, const FitOptions& options,
-             const Progress& progress, FitResult& r) {
-  ConstrainedFitOptions o = options.constrainedFit;
-  o.maxStrain = options.maxStrain;
-  // It needs a start strictly inside its limit (a relaxation margin set below its own leaves none).
-  if (o.stages <= 0 || !(r.stages.back().maxStrain < (1 - o.margin) * o.maxStrain)) return;
-  const auto t0 = Clock::now();
-  const ConstrainedFitResult c = fitWithinStrain(P, onP, r.V, r.U, o, progress.forCandidate(0, 1));
-  const StageReport s = measure("constrained_fit", c.iterations, secondsSince(t0), P, onP, c.V, c.U);
-  if (!(s.error < r.stages.back().error && s.maxStrain <= options.maxStrain &&
-        checkPattern(c.U, P.F).valid()))
-    return;
-  r.stages.push_back(s);
-  r.V = c.V;
-  r.U = c.U;
-}
-
 }  // namespace
 
 FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback& callback,
@@ -365,9 +345,26 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
                             requireFinite(winnerResult(r, results[closest], closest, false, start))));
   }
   FitResult result = winnerResult(r, results[best], best, bestIsFl, start);
-  if (direct) tighten(P, onP, options, progress, result);
+  if (direct) tightenFit(P, onP, options, progress, result);
   result.seconds = secondsSince(start);
   return requireFinite(std::move(result));
+}
+
+void tightenFit(const Patch& P, const ClosestPointQuery& onP, const FitOptions& options, const Progress& progress,
+                FitResult& r) {
+  ConstrainedFitOptions o = options.constrainedFit;
+  o.maxStrain = options.maxStrain;
+  // It needs a start strictly inside its limit (a relaxation margin set below its own leaves none).
+  if (o.stages <= 0 || !(r.stages.back().maxStrain < (1 - o.margin) * o.maxStrain)) return;
+  const auto t0 = Clock::now();
+  const ConstrainedFitResult c = fitWithinStrain(P, onP, r.V, r.U, o, progress.forCandidate(0, 1));
+  const StageReport s = measure("constrained_fit", c.iterations, secondsSince(t0), P, onP, c.V, c.U);
+  if (!(s.error < r.stages.back().error && s.maxStrain <= options.maxStrain &&
+        checkPattern(c.U, P.F).valid()))
+    return;
+  r.stages.push_back(s);
+  r.V = c.V;
+  r.U = c.U;
 }
 
 }  // namespace flatfit

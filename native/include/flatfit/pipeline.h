@@ -114,4 +114,13 @@ class FitError : public std::runtime_error {
 FitResult fit(const Patch& P, const FitOptions& options = {}, const ProgressCallback& progress = {},
               const ClosestPointQuery* target = nullptr);
 
+// The last stage of method "direct" on its own: strain-constrained fitting (constrained_fit.h)
+// of `result` onto `onP`, kept where it lowers E and the result keeps every promise (the stage
+// itself never leaves the limit or lets D flip or overlap; the check here is the guard rail
+// every result passes); a "constrained_fit" stage is then added to result.stages. fit() with
+// options.constrainedFit.stages > 0 ends with it; on a result of fit() with stages = 0 it gives
+// the same, and the caller keeps both (the multiscale driver falls back on the relaxed one).
+void tightenFit(const Patch& P, const ClosestPointQuery& onP, const FitOptions& options, const Progress& progress,
+                FitResult& result);
+
 }  // namespace flatfit
