@@ -211,23 +211,24 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     throw FitError(s.str());
   }
   if (!(strain.maxCoeff() <= options.maxStrain)) {
-    // Where the worst edge is: in the triangles gap filling added (it has a vertex of P's
-    // boundary that the refined M did not have), or in M itself.
+    // Whether gap filling broke it: the worst edge is in the triangles it added (it has a vertex
+    // of P's boundary that the refined M did not have), or it had to fan (the relaxation then
+    // moves the fans' apexes, which strains M's edges around them).
     const MatrixX2i edges = uniqueEdges(result.F);
     Eigen::Index worst = 0;
     strain.maxCoeff(&worst);
-    const bool inGaps = std::max(edges(worst, 0), edges(worst, 1)) >= static_cast<int>(m.V.rows());
+    const bool inGaps =
+        filled.fanned > 0 || std::max(edges(worst, 0), edges(worst, 1)) >= static_cast<int>(m.V.rows());
     std::ostringstream s;
     s << "the multiscale result exceeds the strain limit of " << 100 * options.maxStrain << " % (max "
       << 100 * strain.maxCoeff() << " % after " << last.iterations
       << " final relaxation iterations; " << filled.triangulated << " gaps triangulated, " << filled.fanned
       << " fanned). ";
     if (inGaps && strain.maxCoeff() > 2 * options.maxStrain)
-      s << "The worst edge is in a boundary gap: P's boundary runs inside the refined mesh's boundary "
-           "triangles there (it zigzags, or has darts, far finer than the coarse mesh, as panels cut out of a "
-           "bigger mesh along its edges and then subdivided do), which gap filling cannot flatten; a larger "
-           "strain limit does not help. Method 'direct' fits P's own boundary triangles: use it on a version "
-           "of the panel with fewer faces.";
+      s << "The boundary gap filling broke it: P's boundary runs inside the refined mesh's boundary "
+           "triangles (it zigzags, or has darts, far finer than the coarse mesh, as panels cut out of a "
+           "bigger mesh along its edges and then subdivided do), which gap filling cannot flatten. Method "
+           "'direct' fits P's own boundary triangles: use it on a version of the panel with fewer faces.";
     else
       s << "Allow a larger strain.";
     throw FitError(s.str());
