@@ -52,6 +52,25 @@ TEST(Pipeline, DevelopableInputComesBackUnchanged) {
   EXPECT_LT(r.stages.back().error, 1e-6);
 }
 
+// The multiscale driver keeps the relaxed coarse fit by running the constrained stage itself.
+TEST(Pipeline, TightenFitOnARelaxedFitIsTheFullFit) {
+  const Patch P = test::loadSample("animal_spot_side.obj");
+  FitOptions o;
+  o.perturbations = 2;
+  const FitResult full = fit(P, o);
+  ASSERT_EQ(full.stages.back().name, "constrained_fit");
+  FitOptions relaxedOnly = o;
+  relaxedOnly.constrainedFit.stages = 0;
+  FitResult r = fit(P, relaxedOnly);
+  const MatrixX3d relaxedV = r.V;
+  const ClosestPointQuery onP(P.V, P.F);
+  tightenFit(P, onP, o, Progress(), r);
+  EXPECT_EQ(r.V, full.V);
+  EXPECT_EQ(r.U, full.U);
+  EXPECT_EQ(r.stages.size(), full.stages.size());
+  EXPECT_NE(r.V, relaxedV);
+}
+
 TEST(Pipeline, PerturbationNeverLosesAndIsDeterministicAcrossThreadCounts) {
   const Patch P = test::loadSample("animal_spot_side.obj");
   FitOptions o;
