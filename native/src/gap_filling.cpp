@@ -305,6 +305,7 @@ GapFillingResult fillBoundaryGaps(const PatternMesh& m, const std::vector<int>& 
     removed[f] = 1;
     for (int k = 0; k + 1 < np; ++k) added.emplace_back(poly[k], poly[k + 1], x);
     ++r.fanned;
+    r.fannedChords.emplace_back(pVertex[a], pVertex[b]);
   }
   int kept = 0;
   for (int f = 0; f < m.F.rows(); ++f) kept += !removed[f];

@@ -98,140 +98,179 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   if (bo.segmentLength <= 0) bo.segmentLength = meanEdge(coarse);
   const BoundaryCoarseningResult B = coarsenBoundary(P, bo);
   report("boundary", static_cast<int>(B.vertices.size()), t0, nullptr);
-  // 2. CVD coarsening (Sec. 3.1).
-  t0 = Clock::now();
-  CvdOptions co = mo.cvd;
-  co.sites = coarse;
-  // A clustering whose dual cannot be repaired is retried from other initial sites.
-  CvdResult cvd;
-  if (levels == 0) {  // P is its own coarse mesh
-    cvd.coarse = P;
-    cvd.pVertex.assign(P.numVertices(), -1);
-    for (int v : P.topology.boundaryLoop) cvd.pVertex[v] = v;
-  }
-  for (int attempt = 0; levels > 0; ++attempt) {
-    try {
-      cvd = coarsenCvd(P, onP, B.vertices, co, progress);
-      break;
-    } catch (const std::runtime_error& e) {
-      if (attempt >= 3) throw FitError(e.what());
-      co.seed += 7919;
+  // Steps 2-5, again with more coarse boundary vertices where gap filling had to fan and broke
+  // the limit (see MultiscaleOptions::boundaryRetries).
+  std::vector<int> sites = B.vertices;
+  std::vector<int> positionP(P.numVertices(), -1);
+  for (int k = 0; k < l; ++k) positionP[P.topology.boundaryLoop[k]] = k;
+  const std::size_t stagesAfterBoundary = result.stages.size();
+  std::string gapFailure;  // why the last round failed in gap filling (a retry that fails otherwise says that)
+  for (int round = 0;; ++round) {
+    result.stages.resize(stagesAfterBoundary);
+    // 2. CVD coarsening (Sec. 3.1).
+    t0 = Clock::now();
+    CvdOptions co = mo.cvd;
+    co.sites = coarse;
+    // A clustering whose dual cannot be repaired is retried from other initial sites.
+    CvdResult cvd;
+    if (levels == 0) {  // P is its own coarse mesh
+      cvd.coarse = P;
+      cvd.pVertex.assign(P.numVertices(), -1);
+      for (int v : P.topology.boundaryLoop) cvd.pVertex[v] = v;
     }
-  }
-  report("cvd", cvd.passes, t0, nullptr);
-  const Patch& Ps = cvd.coarse;
-
-  // 3. Coarse fit with the direct pipeline, onto the dense P, and 4. the refinement levels.
-  // The levels need strain to spare: the constrained fitting leaves the coarse edges near the
-  // limit, stretched and compressed, so the split's new directions can exceed it (the dense
-  // shirt front at 1 %: level 1 ended at 1.18 %). So the coarse fit is relaxed to 90 % of the
-  // limit and kept below 95 %, and where a level still cannot keep the limit, step 4 is redone
-  // from the relaxed coarse fit, without the constrained fitting (the shirt at 1 % then passes
-  // with E / diagonal 0.0023; at 5 % the constrained coarse fit gives 0.00031 against 0.0016
-  // without). Both coarse states come from one run of the direct pipeline; running it again for
-  // the fallback, as before, gave bitwise the same results 8-21 % slower at 1 %, where the
-  // fallback is common (the dense shirt front 7.2 -> 5.8 s, spot x4 10.0 -> 8.1 s).
-  PatternMesh m;
-  RefinementOptions ro = mo.refinement;
-  ro.relax.maxStrain = options.maxStrain;
-  if (ro.threads == 0) ro.threads = threads;
-  const std::size_t stagesBefore = result.stages.size();
-  FitOptions direct = options;
-  direct.method = "direct";
-  if (mo.coarsePerturbations >= 0)
-    direct.perturbations = options.maxStrain < mo.coarsePerturbationsBelow ? mo.coarsePerturbations : 0;
-  direct.relax.margin = std::max(direct.relax.margin, kCoarseRelaxMargin);
-  direct.constrainedFit.margin = std::max(direct.constrainedFit.margin, kCoarseConstrainedMargin);
-  FitOptions relaxedOnly = direct;
-  relaxedOnly.constrainedFit.stages = 0;
-  const FitResult relaxedFit = fit(Ps, relaxedOnly, callback, &onP);
-  FitResult tightFit = relaxedFit;
-  tightenFit(Ps, onP, direct, progress, tightFit);
-  std::vector<const FitResult*> starts;  // the constrained coarse fit where it improved E, then the relaxed one
-  if (tightFit.stages.size() > relaxedFit.stages.size()) starts.push_back(&tightFit);
-  starts.push_back(&relaxedFit);
-  for (std::size_t attempt = 0;; ++attempt) {
-    const FitResult& coarseFit = *starts[attempt];
-    result.stages.resize(stagesBefore);
-    for (StageReport s : coarseFit.stages) {
-      s.name = "coarse_" + s.name;
-      s.peakMemoryMiB = peakMemoryMiB();
-      result.stages.push_back(s);
-    }
-    result.candidates = coarseFit.candidates;
-    result.bestCandidate = coarseFit.bestCandidate;
-    result.angleResidual = coarseFit.angleResidual;
-    result.flConverged = coarseFit.flConverged;
-
-    m.V = coarseFit.V;
-    m.U = coarseFit.U;
-    m.F = Ps.F;
-    m.fixed = Ps.topology.isBoundaryVertex;
-    m.source.assign(Ps.numVertices(), -1);
-    for (int v = 0; v < Ps.numVertices(); ++v) m.source[v] = cvd.pVertex[levels == 0 ? v : Ps.inputIndex[v]];
-    std::string failure;
-    for (int j = 1; j <= levels && failure.empty(); ++j) {
-      t0 = Clock::now();
-      const RefinementLevelResult level = refineLevel(m, onP, j, ro, progress, mo.splitBoundary ? &P : nullptr);
-      m.source.resize(m.V.rows(), -1);
-      report("level_" + std::to_string(j), level.relaxIterations, t0, &m);
-      if (!level.converged) {
-        std::ostringstream s;
-        s << "refinement level " << j << " could not keep the strain limit of " << 100 * options.maxStrain
-          << " % (reached " << 100 * level.maxStrain << " %). Allow a larger strain or use fewer levels.";
-        failure = s.str();
+    for (int attempt = 0; levels > 0; ++attempt) {
+      try {
+        cvd = coarsenCvd(P, onP, sites, co, progress);
+        break;
+      } catch (const Cancelled&) {
+        throw;
+      } catch (const std::runtime_error& e) {
+        if (attempt >= 3) throw FitError(gapFailure.empty() ? e.what() : gapFailure);
+        co.seed += 7919;
       }
     }
-    if (failure.empty()) break;
-    if (attempt + 1 == starts.size()) throw FitError(failure);
-  }
+    report("cvd", cvd.passes, t0, nullptr);
+    const Patch& Ps = cvd.coarse;
 
-  // 5. Boundary gap filling (Sec. 3.2) and a last relaxation for the fans' apexes.
-  t0 = Clock::now();
-  if (mo.splitBoundary) insertBoundaryChains(m, P, mo.insertPasses);
-  GapFillingResult filled = fillBoundaryGaps(m, m.source, P, mo.gaps);
-  SpringRelaxOptions fr = ro.relax;
-  fr.maxIterations = mo.finalRelaxIterations;
-  fr.threads = threads;
-  const SpringRelaxResult last = relaxSprings(filled.mesh, fr, progress);
-  report("gap_filling", filled.gaps, t0, &filled.mesh);
+    // 3. Coarse fit with the direct pipeline, onto the dense P, and 4. the refinement levels.
+    // The levels need strain to spare: the constrained fitting leaves the coarse edges near the
+    // limit, stretched and compressed, so the split's new directions can exceed it (the dense
+    // shirt front at 1 %: level 1 ended at 1.18 %). So the coarse fit is relaxed to 90 % of the
+    // limit and kept below 95 %, and where a level still cannot keep the limit, step 4 is redone
+    // from the relaxed coarse fit, without the constrained fitting (the shirt at 1 % then passes
+    // with E / diagonal 0.0023; at 5 % the constrained coarse fit gives 0.00031 against 0.0016
+    // without). Both coarse states come from one run of the direct pipeline; running it again for
+    // the fallback, as before, gave bitwise the same results 8-21 % slower at 1 %, where the
+    // fallback is common (the dense shirt front 7.2 -> 5.8 s, spot x4 10.0 -> 8.1 s).
+    PatternMesh m;
+    RefinementOptions ro = mo.refinement;
+    ro.relax.maxStrain = options.maxStrain;
+    if (ro.threads == 0) ro.threads = threads;
+    const std::size_t stagesBefore = result.stages.size();
+    FitOptions direct = options;
+    direct.method = "direct";
+    if (mo.coarsePerturbations >= 0)
+      direct.perturbations = options.maxStrain < mo.coarsePerturbationsBelow ? mo.coarsePerturbations : 0;
+    direct.relax.margin = std::max(direct.relax.margin, kCoarseRelaxMargin);
+    direct.constrainedFit.margin = std::max(direct.constrainedFit.margin, kCoarseConstrainedMargin);
+    FitOptions relaxedOnly = direct;
+    relaxedOnly.constrainedFit.stages = 0;
+    const FitResult relaxedFit = fit(Ps, relaxedOnly, callback, &onP);
+    FitResult tightFit = relaxedFit;
+    tightenFit(Ps, onP, direct, progress, tightFit);
+    std::vector<const FitResult*> starts;  // the constrained coarse fit where it improved E, then the relaxed one
+    if (tightFit.stages.size() > relaxedFit.stages.size()) starts.push_back(&tightFit);
+    starts.push_back(&relaxedFit);
+    for (std::size_t attempt = 0;; ++attempt) {
+      const FitResult& coarseFit = *starts[attempt];
+      result.stages.resize(stagesBefore);
+      for (StageReport s : coarseFit.stages) {
+        s.name = "coarse_" + s.name;
+        s.peakMemoryMiB = peakMemoryMiB();
+        result.stages.push_back(s);
+      }
+      result.candidates = coarseFit.candidates;
+      result.bestCandidate = coarseFit.bestCandidate;
+      result.angleResidual = coarseFit.angleResidual;
+      result.flConverged = coarseFit.flConverged;
 
-  result.V = std::move(filled.mesh.V);
-  result.U = std::move(filled.mesh.U);
-  result.F = std::move(filled.mesh.F);
+      m.V = coarseFit.V;
+      m.U = coarseFit.U;
+      m.F = Ps.F;
+      m.fixed = Ps.topology.isBoundaryVertex;
+      m.source.assign(Ps.numVertices(), -1);
+      for (int v = 0; v < Ps.numVertices(); ++v) m.source[v] = cvd.pVertex[levels == 0 ? v : Ps.inputIndex[v]];
+      std::string failure;
+      for (int j = 1; j <= levels && failure.empty(); ++j) {
+        t0 = Clock::now();
+        const RefinementLevelResult level = refineLevel(m, onP, j, ro, progress, mo.splitBoundary ? &P : nullptr);
+        m.source.resize(m.V.rows(), -1);
+        report("level_" + std::to_string(j), level.relaxIterations, t0, &m);
+        if (!level.converged) {
+          std::ostringstream s;
+          s << "refinement level " << j << " could not keep the strain limit of " << 100 * options.maxStrain
+            << " % (reached " << 100 * level.maxStrain << " %). Allow a larger strain or use fewer levels.";
+          failure = s.str();
+        }
+      }
+      if (failure.empty()) break;
+      if (attempt + 1 == starts.size()) throw FitError(gapFailure.empty() ? failure : gapFailure);
+    }
 
-  // Promises, checked on the output alone.
-  const Eigen::VectorXd strain = edgeStrains(result.V, result.U, uniqueEdges(result.F));
-  const PatternValidity valid = checkPattern(result.U, result.F);
-  if (!valid.valid()) {
-    std::ostringstream s;
-    s << "the multiscale pattern is not a valid cutting pattern (" << valid.flipped << " flipped, "
-      << valid.degenerate << " zero-area triangles" << (valid.overlaps ? ", overlaps itself" : "")
-      << "). Try method 'direct' or another coarse size.";
-    throw FitError(s.str());
-  }
-  if (!(strain.maxCoeff() <= options.maxStrain)) {
-    // Whether gap filling broke it: the worst edge is in the triangles it added (it has a vertex
-    // of P's boundary that the refined M did not have), or it had to fan (the relaxation then
-    // moves the fans' apexes, which strains M's edges around them).
-    const MatrixX2i edges = uniqueEdges(result.F);
-    Eigen::Index worst = 0;
-    strain.maxCoeff(&worst);
-    const bool inGaps =
-        filled.fanned > 0 || std::max(edges(worst, 0), edges(worst, 1)) >= static_cast<int>(m.V.rows());
-    std::ostringstream s;
-    s << "the multiscale result exceeds the strain limit of " << 100 * options.maxStrain << " % (max "
-      << 100 * strain.maxCoeff() << " % after " << last.iterations
-      << " final relaxation iterations; " << filled.triangulated << " gaps triangulated, " << filled.fanned
-      << " fanned). ";
-    if (inGaps && strain.maxCoeff() > 2 * options.maxStrain)
-      s << "The boundary gap filling broke it: P's boundary runs inside the refined mesh's boundary "
-           "triangles (it zigzags, or has darts, far finer than the coarse mesh, as panels cut out of a "
-           "bigger mesh along its edges and then subdivided do), which gap filling cannot flatten. Method "
-           "'direct' fits P's own boundary triangles: use it on a version of the panel with fewer faces.";
-    else
-      s << "Allow a larger strain.";
-    throw FitError(s.str());
+    // 5. Boundary gap filling (Sec. 3.2) and a last relaxation for the fans' apexes.
+    t0 = Clock::now();
+    if (mo.splitBoundary) insertBoundaryChains(m, P, mo.insertPasses);
+    GapFillingResult filled = fillBoundaryGaps(m, m.source, P, mo.gaps);
+    SpringRelaxOptions fr = ro.relax;
+    fr.maxIterations = mo.finalRelaxIterations;
+    fr.threads = threads;
+    const SpringRelaxResult last = relaxSprings(filled.mesh, fr, progress);
+    report("gap_filling", filled.gaps, t0, &filled.mesh);
+
+    result.V = std::move(filled.mesh.V);
+    result.U = std::move(filled.mesh.U);
+    result.F = std::move(filled.mesh.F);
+
+    // Promises, checked on the output alone.
+    const Eigen::VectorXd strain = edgeStrains(result.V, result.U, uniqueEdges(result.F));
+    const PatternValidity valid = checkPattern(result.U, result.F);
+    if (!valid.valid()) {
+      std::ostringstream s;
+      s << "the multiscale pattern is not a valid cutting pattern (" << valid.flipped << " flipped, "
+        << valid.degenerate << " zero-area triangles" << (valid.overlaps ? ", overlaps itself" : "")
+        << "). Try method 'direct' or another coarse size.";
+      throw FitError(gapFailure.empty() ? s.str() : gapFailure);
+    }
+    if (!(strain.maxCoeff() <= options.maxStrain)) {
+      // Whether gap filling broke it: the worst edge is in the triangles it added (it has a vertex
+      // of P's boundary that the refined M did not have), or it had to fan (the relaxation then
+      // moves the fans' apexes, which strains M's edges around them).
+      const MatrixX2i edges = uniqueEdges(result.F);
+      Eigen::Index worst = 0;
+      strain.maxCoeff(&worst);
+      const bool inGaps =
+          filled.fanned > 0 || std::max(edges(worst, 0), edges(worst, 1)) >= static_cast<int>(m.V.rows());
+      std::ostringstream s;
+      s << "the multiscale result exceeds the strain limit of " << 100 * options.maxStrain << " % (max "
+        << 100 * strain.maxCoeff() << " % after " << last.iterations
+        << " final relaxation iterations; " << filled.triangulated << " gaps triangulated, " << filled.fanned
+        << " fanned). ";
+      if (inGaps && strain.maxCoeff() > 2 * options.maxStrain)
+        s << "The boundary gap filling broke it: P's boundary runs inside the refined mesh's boundary "
+             "triangles (it zigzags, or has darts, far finer than the coarse mesh, as panels cut out of a "
+             "bigger mesh along its edges and then subdivided do), which gap filling cannot flatten. Method "
+             "'direct' fits P's own boundary triangles: use it on a version of the panel with fewer faces.";
+      else
+        s << "Allow a larger strain.";
+      if (round > 0) s << " (Also after " << round << " retries with more coarse boundary vertices at the fans.)";
+      if (inGaps && filled.fanned > 0 && round < mo.boundaryRetries) {
+        gapFailure = s.str();
+        // Each fanned gap's chain gets its middle vertex (by arc length) into the coarse boundary.
+        std::vector<int> positions;
+        for (int v : sites) positions.push_back(positionP[v]);
+        auto edgeAfter = [&](int k) {  // length of P's boundary edge from loop position k
+          const std::vector<int>& loop = P.topology.boundaryLoop;
+          return (P.V.row(loop[k % l]) - P.V.row(loop[(k + 1) % l])).norm();
+        };
+        for (const auto& [pa, pb] : filled.fannedChords) {
+          const int ka = positionP[pa], steps = (positionP[pb] - ka + l) % l;
+          double total = 0, along = 0;
+          for (int i = 0; i < steps; ++i) total += edgeAfter(ka + i);
+          int i = 0;
+          while (i + 1 < steps && along < 0.5 * total) along += edgeAfter(ka + i++);
+          if (i > 0 && i < steps) positions.push_back((ka + i) % l);
+        }
+        std::sort(positions.begin(), positions.end());
+        positions.erase(std::unique(positions.begin(), positions.end()), positions.end());
+        if (positions.size() > sites.size()) {
+          sites.clear();
+          for (int k : positions) sites.push_back(P.topology.boundaryLoop[k]);
+          continue;
+        }
+      }
+      throw FitError(s.str());
+    }
+    break;
   }
   result.seconds = secondsSince(start);
   return result;

@@ -227,6 +227,28 @@ TEST(Multiscale, GarmentSubdividedAtOneAndFivePercent) {
   }
 }
 
+// The dress front's boundary zigzags at its own mesh's scale: subdivided once, with a coarse
+// patch of 250 vertices, gap filling has to fan and breaks 5 %; with more coarse
+// boundary vertices at the fans (3 retries measured) it keeps every promise.
+TEST(Multiscale, FannedGapsAreRetriedWithMoreCoarseBoundaryVertices) {
+  const Patch P = subdivided("garment_dress_front_diffavatar.obj", 1);  // 62k faces
+  FitOptions o;
+  o.method = "multiscale";
+  o.maxStrain = 0.05;
+  o.perturbations = 0;
+  o.multiscale.coarseVertices = 250;
+  o.multiscale.coarsePerturbations = -1;
+  o.multiscale.boundaryRetries = 0;
+  try {
+    fit(P, o);
+    ADD_FAILURE() << "the dress front x1 now fits without retries: pick a harder patch for this test";
+  } catch (const FitError& e) {
+    EXPECT_NE(std::string(e.what()).find("gap filling broke it"), std::string::npos) << e.what();
+  }
+  o.multiscale.boundaryRetries = MultiscaleOptions().boundaryRetries;
+  expectPromises(P, fit(P, o), 0.05);
+}
+
 TEST(Multiscale, DevelopableCylinderStaysClose) {
   const Patch P = test::loadSample("dev_half_cylinder_cgal.obj");
   const Patch Q = subdivided("dev_half_cylinder_cgal.obj", 2);
@@ -267,3 +289,4 @@ TEST(Multiscale, AutoPicksBySize) {
 }
 
 }  // namespace
+

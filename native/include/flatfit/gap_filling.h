@@ -33,6 +33,7 @@
 // Cost: O(sum m^3) for the triangulations, O(V + F) otherwise.
 #pragma once
 
+#include <utility>
 #include <vector>
 
 #include "flatfit/mesh.h"
@@ -51,6 +52,7 @@ struct GapFillingResult {
   int gaps = 0;                 // M boundary edges with at least one P vertex between their ends
   int triangulated = 0;         // gaps filled by the minimal-area triangulation
   int fanned = 0;               // gaps filled by the fan fallback
+  std::vector<std::pair<int, int>> fannedChords;  // P's vertices at the ends of each fanned gap's edge
   int newVertices = 0, newFaces = 0;
   double filledArea = 0;        // total 3D area of the triangulated gaps
 };

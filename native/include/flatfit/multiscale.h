@@ -48,6 +48,13 @@ struct MultiscaleOptions {
   RefinementOptions refinement;        // relax.maxStrain is set from FitOptions::maxStrain
   GapFillingOptions gaps;
   int finalRelaxIterations = 2000;     // spring relaxation after gap filling
+  // Where gap filling had to fan and the result broke the limit, steps 2-5 are redone with the
+  // middle vertex of each fanned gap's chain added to the coarse boundary (the chains there get
+  // shorter, and the clustering and the fit change around them), up to this many times.
+  // Measured at 5 %: the body back x3 passes after 1 retry, the jumpsuit front x3 and the dress
+  // front x2 after 3 (fans per round 2, 3, 5, 5 and 2, 1, 1, 1: the fans move, but the gaps get
+  // fillable); the torso front x3 doubles its fans and its clustering fails on the second.
+  int boundaryRetries = 4;
   // Experimental, off: split M's boundary edges at P's boundary vertices while refining (false:
   // the paper's scheme, boundary edges kept until gap filling). Measured: it gets the dress
   // subdivided twice (249k faces) through refinement with shorter gap chains, but leaves 2-6 %
