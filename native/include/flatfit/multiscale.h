@@ -13,7 +13,9 @@
 // The result has its own connectivity: FitResult::F is M's (not P's), V and U have one row per
 // vertex of M; M's boundary is P's boundary loop, every vertex at P's exact position.
 // Every promise is checked on the output (strain over all edges from V and U, pattern validity,
-// boundary gap); a broken one throws FitError. Stages are reported in FitResult::stages
+// boundary gap); a broken one throws FitError, except that where gap filling had to fan and the
+// limit broke, everything from the CVD on is redone with more coarse boundary vertices at the
+// fans (boundaryRetries). Stages are reported in FitResult::stages
 // ("boundary", "cvd", "coarse_<stage>" of the coarse fit, "level_j", "gap_filling").
 // Preconditions: P a valid patch. Cost: the coarse fit (seconds) plus O(V) per level per
 // iteration; memory O(V + F).
