@@ -26,6 +26,32 @@ double secondsSince(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
+// The coarse boundary `sites` (P's boundary vertices in loop order) with the middle vertex, by
+// arc length, of P's boundary chain between the ends of each of `chords` added, in loop order.
+std::vector<int> withChainMiddles(const Patch& P, const std::vector<int>& sites,
+                                  const std::vector<std::pair<int, int>>& chords) {
+  const std::vector<int>& loop = P.topology.boundaryLoop;
+  const int l = static_cast<int>(loop.size());
+  std::vector<int> position(P.numVertices(), -1);
+  for (int k = 0; k < l; ++k) position[loop[k]] = k;
+  auto edgeAfter = [&](int k) { return (P.V.row(loop[k % l]) - P.V.row(loop[(k + 1) % l])).norm(); };
+  std::vector<int> positions;
+  for (int v : sites) positions.push_back(position[v]);
+  for (const auto& [a, b] : chords) {
+    const int ka = position[a], steps = (position[b] - ka + l) % l;
+    double total = 0, along = 0;
+    for (int i = 0; i < steps; ++i) total += edgeAfter(ka + i);
+    int i = 0;
+    while (i + 1 < steps && along < 0.5 * total) along += edgeAfter(ka + i++);
+    if (i > 0 && i < steps) positions.push_back((ka + i) % l);
+  }
+  std::sort(positions.begin(), positions.end());
+  positions.erase(std::unique(positions.begin(), positions.end()), positions.end());
+  std::vector<int> out;
+  for (int k : positions) out.push_back(loop[k]);
+  return out;
+}
+
 }  // namespace
 
 double peakMemoryMiB() {
@@ -101,8 +127,6 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   // Steps 2-5, again with more coarse boundary vertices where gap filling had to fan and broke
   // the limit (see MultiscaleOptions::boundaryRetries).
   std::vector<int> sites = B.vertices;
-  std::vector<int> positionP(P.numVertices(), -1);
-  for (int k = 0; k < l; ++k) positionP[P.topology.boundaryLoop[k]] = k;
   const std::size_t stagesAfterBoundary = result.stages.size();
   std::string gapFailure;  // why the last round failed in gap filling (a retry that fails otherwise says that)
   for (int round = 0;; ++round) {
@@ -245,26 +269,9 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       if (round > 0) s << " (Also after " << round << " retries with more coarse boundary vertices at the fans.)";
       if (inGaps && filled.fanned > 0 && round < mo.boundaryRetries) {
         gapFailure = s.str();
-        // Each fanned gap's chain gets its middle vertex (by arc length) into the coarse boundary.
-        std::vector<int> positions;
-        for (int v : sites) positions.push_back(positionP[v]);
-        auto edgeAfter = [&](int k) {  // length of P's boundary edge from loop position k
-          const std::vector<int>& loop = P.topology.boundaryLoop;
-          return (P.V.row(loop[k % l]) - P.V.row(loop[(k + 1) % l])).norm();
-        };
-        for (const auto& [pa, pb] : filled.fannedChords) {
-          const int ka = positionP[pa], steps = (positionP[pb] - ka + l) % l;
-          double total = 0, along = 0;
-          for (int i = 0; i < steps; ++i) total += edgeAfter(ka + i);
-          int i = 0;
-          while (i + 1 < steps && along < 0.5 * total) along += edgeAfter(ka + i++);
-          if (i > 0 && i < steps) positions.push_back((ka + i) % l);
-        }
-        std::sort(positions.begin(), positions.end());
-        positions.erase(std::unique(positions.begin(), positions.end()), positions.end());
-        if (positions.size() > sites.size()) {
-          sites.clear();
-          for (int k : positions) sites.push_back(P.topology.boundaryLoop[k]);
+        const std::vector<int> more = withChainMiddles(P, sites, filled.fannedChords);
+        if (more.size() > sites.size()) {
+          sites = more;
           continue;
         }
       }
