@@ -127,6 +127,21 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   // Steps 2-5, again with more coarse boundary vertices where gap filling had to fan and broke
   // the limit (see MultiscaleOptions::boundaryRetries).
   std::vector<int> sites = B.vertices;
+  // The options of steps 3-5 (the coarse fit's margins: see step 3 below).
+  RefinementOptions ro = mo.refinement;
+  ro.relax.maxStrain = options.maxStrain;
+  if (ro.threads == 0) ro.threads = threads;
+  FitOptions direct = options;
+  direct.method = "direct";
+  if (mo.coarsePerturbations >= 0)
+    direct.perturbations = options.maxStrain < mo.coarsePerturbationsBelow ? mo.coarsePerturbations : 0;
+  direct.relax.margin = std::max(direct.relax.margin, kCoarseRelaxMargin);
+  direct.constrainedFit.margin = std::max(direct.constrainedFit.margin, kCoarseConstrainedMargin);
+  FitOptions relaxedOnly = direct;
+  relaxedOnly.constrainedFit.stages = 0;
+  SpringRelaxOptions fr = ro.relax;
+  fr.maxIterations = mo.finalRelaxIterations;
+  fr.threads = threads;
   const std::size_t stagesAfterBoundary = result.stages.size();
   std::string gapFailure;  // why the last round failed in gap filling (a retry that fails otherwise says that)
   for (int round = 0;; ++round) {
@@ -167,18 +182,7 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     // the fallback, as before, gave bitwise the same results 8-21 % slower at 1 %, where the
     // fallback is common (the dense shirt front 7.2 -> 5.8 s, spot x4 10.0 -> 8.1 s).
     PatternMesh m;
-    RefinementOptions ro = mo.refinement;
-    ro.relax.maxStrain = options.maxStrain;
-    if (ro.threads == 0) ro.threads = threads;
     const std::size_t stagesBefore = result.stages.size();
-    FitOptions direct = options;
-    direct.method = "direct";
-    if (mo.coarsePerturbations >= 0)
-      direct.perturbations = options.maxStrain < mo.coarsePerturbationsBelow ? mo.coarsePerturbations : 0;
-    direct.relax.margin = std::max(direct.relax.margin, kCoarseRelaxMargin);
-    direct.constrainedFit.margin = std::max(direct.constrainedFit.margin, kCoarseConstrainedMargin);
-    FitOptions relaxedOnly = direct;
-    relaxedOnly.constrainedFit.stages = 0;
     const FitResult relaxedFit = fit(Ps, relaxedOnly, callback, &onP);
     FitResult tightFit = relaxedFit;
     tightenFit(Ps, onP, direct, progress, tightFit);
@@ -225,9 +229,6 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     t0 = Clock::now();
     if (mo.splitBoundary) insertBoundaryChains(m, P, mo.insertPasses);
     GapFillingResult filled = fillBoundaryGaps(m, m.source, P, mo.gaps);
-    SpringRelaxOptions fr = ro.relax;
-    fr.maxIterations = mo.finalRelaxIterations;
-    fr.threads = threads;
     const SpringRelaxResult last = relaxSprings(filled.mesh, fr, progress);
     report("gap_filling", filled.gaps, t0, &filled.mesh);
 
@@ -236,7 +237,8 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     result.F = std::move(filled.mesh.F);
 
     // Promises, checked on the output alone.
-    const Eigen::VectorXd strain = edgeStrains(result.V, result.U, uniqueEdges(result.F));
+    const MatrixX2i edges = uniqueEdges(result.F);
+    const Eigen::VectorXd strain = edgeStrains(result.V, result.U, edges);
     const PatternValidity valid = checkPattern(result.U, result.F);
     if (!valid.valid()) {
       std::ostringstream s;
@@ -249,7 +251,6 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       // Whether gap filling broke it: the worst edge is in the triangles it added (it has a vertex
       // of P's boundary that the refined M did not have), or it had to fan (the relaxation then
       // moves the fans' apexes, which strains M's edges around them).
-      const MatrixX2i edges = uniqueEdges(result.F);
       Eigen::Index worst = 0;
       strain.maxCoeff(&worst);
       const bool inGaps =
