@@ -18,7 +18,7 @@ cmake --build "$build" -j"$(nproc)"
 # Left out under ASan (10-100x slower there; measured on 2 cores): the 1M-face validation/read
 # (its code paths run in the small cases too) and the 1 % + 5 % multiscale garment (72 s; the
 # other multiscale tests cover the same code).
-SLOW_UNDER_ASAN='Robustness\.MillionFacePatchValidatesAndReads|Multiscale\.GarmentSubdividedAtOneAndFivePercent|Multiscale\.FannedGapsAreRetried'
+SLOW_UNDER_ASAN='Robustness\.MillionFacePatchValidatesAndReads|Multiscale\.GarmentSubdividedAtOneAndFivePercent|Multiscale\.FannedGapsAreRetried|Multiscale\.OverlappingPatternsAreRetried'
 # Third-party leaks only: fontconfig keeps its caches to the end of the process (PDF export).
 printf 'leak:libfontconfig.so\n' >"$build/lsan.supp"
 export LSAN_OPTIONS="suppressions=$PWD/$build/lsan.supp:print_suppressions=0"

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "flatfit/angle_sum.h"
 #include "flatfit/gap_filling.h"
 
 namespace flatfit {
@@ -13,6 +14,9 @@ namespace {
 double triangleArea(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
   return 0.5 * (b - a).cross(c - a).norm();
 }
+
+// How far past the target length a segment may reach to end at a corner.
+constexpr double kCornerReach = 4.0 / 3.0;
 
 }  // namespace
 
@@ -38,6 +42,14 @@ BoundaryCoarseningResult coarsenBoundary(const Patch& P, const BoundaryCoarsenin
     if (d > longest) longest = d, start = i;
   }
 
+  // Reflex corners (offsets from `start`): a segment may end at one but not pass over it.
+  std::vector<char> corner(l, 0);
+  const bool corners = o.cornerDegrees > 0;
+  if (corners) {
+    const Eigen::VectorXd theta = angleSums(P.V, P.F);
+    const double limit = o.cornerDegrees * std::acos(-1.0) / 180;
+    for (int i = 0; i < l; ++i) corner[i] = theta[loop[(start + i) % l]] - std::acos(-1.0) > limit;
+  }
   auto segmentArea = [&](int a, int b) {
     double area = 0;
     for (int i = a + 1; i < b; ++i) area += triangleArea(point(start + a), point(start + i), point(start + i + 1));
@@ -52,13 +64,22 @@ BoundaryCoarseningResult coarsenBoundary(const Patch& P, const BoundaryCoarsenin
     int best = s + 1;
     double bestMiss = std::abs((point(start + s + 1) - bs).norm() - target);
     double area = 0, bestArea = 0;
+    bool pastTarget = false;
     for (int e = s + 2; e <= l; ++e) {
+      if (corner[(e - 1) % l]) {  // the segment ends at the corner
+        best = e - 1, bestArea = area;
+        break;
+      }
       area += triangleArea(bs, point(start + e - 1), point(start + e));
       if (area > r.areaThreshold) break;
       const double d = (point(start + e) - bs).norm();
       const double miss = std::abs(d - target);
-      if (miss <= bestMiss) best = e, bestMiss = miss, bestArea = area;
-      if (d > target) break;
+      if (!pastTarget) {
+        if (miss <= bestMiss) best = e, bestMiss = miss, bestArea = area;
+        pastTarget = d > target;
+      }
+      // Up to a little past the target a corner still ends the segment (no tiny one before it).
+      if (d > (corners ? kCornerReach : 1.0) * target) break;
     }
     // Shorter while the gap left for gap filling would unfold folded (gap_filling.h).
     if (o.fillableGaps)
@@ -77,7 +98,7 @@ BoundaryCoarseningResult coarsenBoundary(const Patch& P, const BoundaryCoarsenin
   if (offsets.size() > static_cast<std::size_t>(minSegments) + 1) {
     const int n = static_cast<int>(offsets.size());
     const double last = (point(start + offsets[n - 1]) - point(start + offsets[n - 2])).norm();
-    if (last < target / 3) {
+    if (last < target / 3 && !corner[offsets[n - 2] % l]) {
       const double merged = segmentArea(offsets[n - 3], offsets[n - 1]);
       std::vector<Eigen::Vector3d> chain;
       for (int i = offsets[n - 3]; i <= offsets[n - 1]; ++i) chain.push_back(point(start + i));

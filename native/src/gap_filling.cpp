@@ -48,9 +48,11 @@ bool unfoldStrip(const std::vector<Eigen::Vector3d>& pts, const std::vector<Eige
     const double r1 = rho * (pts[tk] - pts[ti]).norm(), r2 = rho * (pts[tj] - pts[tk]).norm();
     const Eigen::Vector2d e = (uj - ui) / d, right(e.y(), -e.x());
     const double x = (d * d + r1 * r1 - r2 * r2) / (2 * d);
-    // A (nearly) degenerate 3D triangle (b_j on the chord) gets a minimal height: lengths
-    // then change by ~ (minShape)^2 / 2 relative, far below any strain limit.
-    const double y = std::max(std::sqrt(std::max(r1 * r1 - x * x, 0.0)), minShape * d);
+    // A (nearly) degenerate 3D triangle (b_j on the chord) gets a minimal height, a fraction of
+    // its shorter new edge: their lengths then change by at most ~ (minShape)^2 / 2 relative,
+    // far below any strain limit. (A fraction of the base d, as before, stretched the short
+    // edges of nearly straight chains: the skirt panel 3D x4 at 1 % kept 1.37 % there.)
+    const double y = std::max(std::sqrt(std::max(r1 * r1 - x * x, 0.0)), minShape * std::min(r1, r2));
     u2[tk] = ui + x * e + y * right;
     if (!(shape2(u2[ti], u2[tk], u2[tj]) > 0)) ok = false;
   }
@@ -58,6 +60,20 @@ bool unfoldStrip(const std::vector<Eigen::Vector3d>& pts, const std::vector<Eige
     for (int q = p + 2; ok && q + 1 < np + (p > 0 ? 1 : 0); ++q)
       if (segmentsCross(u2[p], u2[p + 1], u2[q], u2[(q + 1) % np])) ok = false;
   return ok;
+}
+
+// Whether the polygon's chain (all but its ends) lies on its chord, in order: a fan of it is
+// exact (every chain vertex maps to its own place on the chord).
+bool chainOnChord(const MatrixX3d& V, const std::vector<int>& poly) {
+  const Eigen::Vector3d a = V.row(poly.front()), chord = V.row(poly.back()).transpose() - a;
+  double last = 0;
+  for (std::size_t k = 1; k + 1 < poly.size(); ++k) {
+    const Eigen::Vector3d p = V.row(poly[k]).transpose() - a;
+    const double t = p.dot(chord) / chord.squaredNorm();
+    if (p.cross(chord).norm() > 1e-6 * chord.squaredNorm() || t < last || t > 1) return false;
+    last = t;
+  }
+  return true;
 }
 
 // D's boundary segments in a uniform grid: M's boundary edges (id = their gap) and the chains
@@ -305,7 +321,7 @@ GapFillingResult fillBoundaryGaps(const PatternMesh& m, const std::vector<int>& 
     removed[f] = 1;
     for (int k = 0; k + 1 < np; ++k) added.emplace_back(poly[k], poly[k + 1], x);
     ++r.fanned;
-    r.fannedChords.emplace_back(pVertex[a], pVertex[b]);
+    if (!chainOnChord(out.V, poly)) r.fannedChords.emplace_back(pVertex[a], pVertex[b]);
   }
   int kept = 0;
   for (int f = 0; f < m.F.rows(); ++f) kept += !removed[f];

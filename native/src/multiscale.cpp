@@ -142,6 +142,7 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   SpringRelaxOptions fr = ro.relax;
   fr.maxIterations = mo.finalRelaxIterations;
   fr.threads = threads;
+  fr.stallIterations = mo.finalStallIterations;
   const std::size_t stagesAfterBoundary = result.stages.size();
   std::string gapFailure;  // why the last round failed in gap filling (a retry that fails otherwise says that)
   for (int round = 0;; ++round) {
@@ -240,22 +241,20 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     const MatrixX2i edges = uniqueEdges(result.F);
     const Eigen::VectorXd strain = edgeStrains(result.V, result.U, edges);
     const PatternValidity valid = checkPattern(result.U, result.F);
+    if (valid.valid() && strain.maxCoeff() <= options.maxStrain) break;
+    std::ostringstream s;
     if (!valid.valid()) {
-      std::ostringstream s;
       s << "the multiscale pattern is not a valid cutting pattern (" << valid.flipped << " flipped, "
         << valid.degenerate << " zero-area triangles" << (valid.overlaps ? ", overlaps itself" : "")
         << "). Try method 'direct' or another coarse size.";
-      throw FitError(gapFailure.empty() ? s.str() : gapFailure);
-    }
-    if (!(strain.maxCoeff() <= options.maxStrain)) {
+    } else {
       // Whether gap filling broke it: the worst edge is in the triangles it added (it has a vertex
-      // of P's boundary that the refined M did not have), or it had to fan (the relaxation then
-      // moves the fans' apexes, which strains M's edges around them).
+      // of P's boundary that the refined M did not have), or it had to fan a gap off its edge (the
+      // relaxation then moves the fans' apexes, which strains M's edges around them).
       Eigen::Index worst = 0;
       strain.maxCoeff(&worst);
       const bool inGaps =
-          filled.fanned > 0 || std::max(edges(worst, 0), edges(worst, 1)) >= static_cast<int>(m.V.rows());
-      std::ostringstream s;
+          !filled.fannedChords.empty() || std::max(edges(worst, 0), edges(worst, 1)) >= static_cast<int>(m.V.rows());
       s << "the multiscale result exceeds the strain limit of " << 100 * options.maxStrain << " % (max "
         << 100 * strain.maxCoeff() << " % after " << last.iterations
         << " final relaxation iterations; " << filled.triangulated << " gaps triangulated, " << filled.fanned
@@ -267,18 +266,19 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
              "'direct' fits P's own boundary triangles: use it on a version of the panel with fewer faces.";
       else
         s << "Allow a larger strain.";
-      if (round > 0) s << " (Also after " << round << " retries with more coarse boundary vertices at the fans.)";
-      if (inGaps && filled.fanned > 0 && round < mo.boundaryRetries) {
-        gapFailure = s.str();
-        const std::vector<int> more = withChainMiddles(P, sites, filled.fannedChords);
-        if (more.size() > sites.size()) {
-          sites = more;
-          continue;
-        }
-      }
-      throw FitError(s.str());
     }
-    break;
+    if (round > 0) s << " (Also after " << round << " retries with more coarse boundary vertices at the fans.)";
+    // Fans of gaps off their edges strain the pattern (or fold it): retry with more coarse
+    // boundary vertices there.
+    if (!filled.fannedChords.empty() && round < mo.boundaryRetries) {
+      gapFailure = s.str();
+      const std::vector<int> more = withChainMiddles(P, sites, filled.fannedChords);
+      if (more.size() > sites.size()) {
+        sites = more;
+        continue;
+      }
+    }
+    throw FitError(s.str());
   }
   result.seconds = secondsSince(start);
   return result;

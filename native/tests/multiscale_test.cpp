@@ -4,9 +4,11 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 
 #include <map>
 
+#include "flatfit/angle_sum.h"
 #include "flatfit/boundary_coarsening.h"
 #include "flatfit/closest_point.h"
 #include "flatfit/cvd.h"
@@ -84,6 +86,29 @@ TEST(BoundaryCoarsening, StraightBoundaryGivesTargetLengths) {
     exact += std::abs((P.V.row(a) - P.V.row(b)).norm() - 0.1) < 1e-12;
   }
   EXPECT_GE(exact, 28);
+}
+
+// The skirt panel has a slit (a closed dart): its tip's faces go all round it (angle sum 360
+// degrees). A segment over the tip would leave a gap whose chain runs up one side of the slit and
+// back down the other, which gap filling can only fan (the skirt subdivided twice then ended at
+// 190 % at 5 %).
+TEST(BoundaryCoarsening, SlitTipIsACoarseBoundaryVertex) {
+  const Patch P = subdivided("garment_skirt_panel_3d_gf.obj", 2);
+  const Eigen::VectorXd theta = angleSums(P.V, P.F);
+  int tip = -1;
+  for (int v : P.topology.boundaryLoop)
+    if (tip < 0 || theta[v] > theta[tip]) tip = v;
+  ASSERT_GT(theta[tip], 1.9 * std::acos(-1.0));
+  BoundaryCoarseningOptions o;
+  o.segmentLength = 2.2;  // the coarse mesh's mean edge length in the multiscale fit
+  auto hasTip = [&](const BoundaryCoarseningResult& B) {
+    return std::find(B.vertices.begin(), B.vertices.end(), tip) != B.vertices.end();
+  };
+  const BoundaryCoarseningResult B = coarsenBoundary(P, o);
+  EXPECT_TRUE(hasTip(B));
+  EXPECT_LE(B.maxSegment, 1.5 * o.segmentLength);
+  o.cornerDegrees = 0;
+  EXPECT_FALSE(hasTip(coarsenBoundary(P, o))) << "pick a segment length that passes over the tip";
 }
 
 TEST(Cvd, DualIsADiskWithBoundaryB) {
@@ -195,6 +220,28 @@ TEST(GapFilling, GapFillableRejectsAFoldedStrip) {
   EXPECT_FALSE(gapFillable({{0, 0, 0}, {2, 1, 0}, {3, -1, 0}, {1, -1, 0}, {2.5, 0.5, 0}, {4, 0, 0}}));
 }
 
+// M's boundary edges run along P's straight sides: every gap's chain lies on its edge and is
+// fanned exactly (no strain), and no such gap is reported for a retry (fannedChords).
+TEST(GapFilling, StraightGapsAreFannedExactly) {
+  const test::TriMesh fine = test::grid(4, 4), coarse = test::grid(2, 2);
+  const Patch P = makePatch(fine.V, fine.F);
+  PatternMesh m;
+  m.V = coarse.V;
+  m.U = coarse.V.leftCols(2);
+  m.F = coarse.F;
+  const Topology t = buildTopology(static_cast<int>(m.V.rows()), m.F);
+  m.fixed.assign(t.isBoundaryVertex.begin(), t.isBoundaryVertex.end());
+  std::vector<int> pVertex(m.V.rows(), -1);
+  for (int j = 0; j <= 2; ++j)
+    for (int i = 0; i <= 2; ++i)
+      if (t.isBoundaryVertex[j * 3 + i]) pVertex[j * 3 + i] = 2 * j * 5 + 2 * i;
+  const GapFillingResult r = fillBoundaryGaps(m, pVertex, P);
+  EXPECT_EQ(r.gaps, 8);
+  EXPECT_EQ(r.fanned, 8);
+  EXPECT_TRUE(r.fannedChords.empty());
+  EXPECT_LT(edgeStrains(r.mesh.V, r.mesh.U, uniqueEdges(r.mesh.F)).maxCoeff(), 1e-12);
+}
+
 FitResult multiscaleFit(const Patch& P, double limit) {
   FitOptions o;
   o.method = "multiscale";
@@ -246,6 +293,40 @@ TEST(Multiscale, FannedGapsAreRetriedWithMoreCoarseBoundaryVertices) {
     EXPECT_NE(std::string(e.what()).find("gap filling broke it"), std::string::npos) << e.what();
   }
   o.multiscale.boundaryRetries = MultiscaleOptions().boundaryRetries;
+  expectPromises(P, fit(P, o), 0.05);
+}
+
+// The torso front's boundary has teeth at its own mesh's scale: subdivided once, with a coarse
+// mesh of 250 vertices, at 3 % gap filling has to fan gaps off their edges in the first rounds;
+// after 3 retries the strain is within the limit but the pattern overlaps itself, and the 4th
+// retry (more coarse boundary vertices at that round's one fan) gives a valid pattern.
+TEST(Multiscale, OverlappingPatternsAreRetriedWithMoreCoarseBoundaryVertices) {
+  const Patch P = subdivided("body_torso_front_cgal_man.obj", 1);  // 9.9k faces
+  FitOptions o;
+  o.method = "multiscale";
+  o.maxStrain = 0.03;
+  o.perturbations = 0;
+  o.multiscale.coarseVertices = 250;
+  o.multiscale.coarsePerturbations = -1;
+  o.multiscale.boundaryRetries = 3;
+  try {
+    fit(P, o);
+    ADD_FAILURE() << "the torso front x1 now fits after 3 retries: pick a harder case for this test";
+  } catch (const FitError& e) {
+    EXPECT_NE(std::string(e.what()).find("overlaps itself"), std::string::npos) << e.what();
+  }
+  o.multiscale.boundaryRetries = 4;
+  expectPromises(P, fit(P, o), 0.03);
+}
+
+// The slit panel of BoundaryCoarsening.SlitTipIsACoarseBoundaryVertex, fitted.
+TEST(Multiscale, SlitPanelKeepsEveryPromise) {
+  const Patch P = subdivided("garment_skirt_panel_3d_gf.obj", 2);  // 24k faces
+  FitOptions o;
+  o.method = "multiscale";
+  o.maxStrain = 0.05;
+  o.perturbations = 0;
+  o.multiscale.coarsePerturbations = -1;
   expectPromises(P, fit(P, o), 0.05);
 }
 

@@ -19,6 +19,15 @@
 // their unfoldings cross themselves. Measured on the dress front subdivided twice (5 %): B 104 ->
 // 107 vertices, gaps left to the fan fallback 10 -> 2 (with gap_filling.h's second candidate and
 // overlap check); the shirt front, half cylinder and face dense samples keep their B and figures.
+// Reflex corners (not in the paper): a boundary vertex whose face-angle sum exceeds 180 degrees by
+// more than cornerDegrees (the tip of a slit or of a closed dart, where P's faces go round it) is a
+// vertex of B: no segment passes over it, and one that reaches it within 4/3 of the target length
+// ends there (so no tiny segment is left before it). A segment over a slit tip leaves a gap whose
+// chain runs up one side of the slit and back down the other, which gap filling can only fan:
+// the skirt panel 3D subdivided twice ended at 190 % at a 5 % limit, with the tip in B it keeps
+// 4.6 % (x4: 31 % -> 4.8 % at 5 %, 75 % -> 0.97 % at 1 %). Convex corners (angle sums far
+// below 180 degrees) are left to Eq. 9: at 120 degrees for both kinds the vest front x3's
+// clustering failed at a sharp convex corner.
 // Preconditions: P a valid patch. Cost: O(|dP|) (each segment scans its own chain once), plus
 // one O(m^3) triangulation per fillable-gap test (m = chain length, ~30 on the samples).
 #pragma once
@@ -35,6 +44,9 @@ struct BoundaryCoarseningOptions {
   double areaThreshold = 0;  // epsilon of Eq. 9 (mesh units^2); 0 = areaFactor * mean triangle area
   double areaFactor = 100;   // epsilon / mean triangle area of P when areaThreshold = 0
   int minSegments = 3;       // B has at least this many vertices
+  // A boundary vertex whose face-angle sum exceeds 180 degrees by more than this is a reflex
+  // corner (the tip of a slit or a closed dart: about 360 degrees), a vertex of B (0 = none).
+  double cornerDegrees = 150;
   bool fillableGaps = true;  // shorten a segment until its gap unfolds without a fold (gapFillable)
 };
 

@@ -10,8 +10,8 @@
 // plane one by one from the edge u_i u_{i+1} of D, scaled by rho = |u_i u_{i+1}| / |v_i v_{i+1}|,
 // which makes every new edge's strain equal to the strain of v_i v_{i+1} (within the limit).
 // A (nearly) degenerate gap triangle (b_j on the chord, e.g. a straight piece of boundary) is
-// unfolded with a height of at least minShape times its base: its edge lengths change by about
-// minShape^2 / 2 (relative), and D gets no zero-area triangle.
+// unfolded with a height of at least minShape times its shorter new edge: their lengths change by
+// at most about minShape^2 / 2 (relative), and D gets no zero-area triangle.
 // Overlap-aware placement: on jagged boundaries (the dress front: 93 of its 104 chains cross
 // their chord in the plane of M's face) the minimal-area strip is folded in 3D and its unfolding
 // can cross itself or a neighbouring strip. A strip is accepted only when its unfolded chain
@@ -42,7 +42,7 @@
 namespace flatfit {
 
 struct GapFillingOptions {
-  double minShape = 1e-3;  // least height / base of an unfolded gap triangle (degenerate ones are lifted)
+  double minShape = 1e-3;  // least height / shorter new edge of an unfolded gap triangle (flat ones are lifted)
   int maxChain = 400;      // a longer chain is not triangulated by the O(m^3) programme -> fan
 };
 
@@ -52,7 +52,9 @@ struct GapFillingResult {
   int gaps = 0;                 // M boundary edges with at least one P vertex between their ends
   int triangulated = 0;         // gaps filled by the minimal-area triangulation
   int fanned = 0;               // gaps filled by the fan fallback
-  std::vector<std::pair<int, int>> fannedChords;  // P's vertices at the ends of each fanned gap's edge
+  // P's vertices at the ends of each fanned gap's edge, but for gaps whose chain lies on the
+  // edge in order (a straight piece of boundary), whose fans are exact.
+  std::vector<std::pair<int, int>> fannedChords;
   int newVertices = 0, newFaces = 0;
   double filledArea = 0;        // total 3D area of the triangulated gaps
 };

@@ -13,9 +13,9 @@
 // The result has its own connectivity: FitResult::F is M's (not P's), V and U have one row per
 // vertex of M; M's boundary is P's boundary loop, every vertex at P's exact position.
 // Every promise is checked on the output (strain over all edges from V and U, pattern validity,
-// boundary gap); a broken one throws FitError, except that where gap filling had to fan and the
-// limit broke, everything from the CVD on is redone with more coarse boundary vertices at the
-// fans (boundaryRetries). Stages are reported in FitResult::stages
+// boundary gap); a broken one throws FitError, except that where gap filling had to fan a gap
+// whose chain leaves its edge and the limit broke or the pattern overlaps, everything from the
+// CVD on is redone with more coarse boundary vertices at those fans (boundaryRetries). Stages are reported in FitResult::stages
 // ("boundary", "cvd", "coarse_<stage>" of the coarse fit, "level_j", "gap_filling").
 // Preconditions: P a valid patch. Cost: the coarse fit (seconds) plus O(V) per level per
 // iteration; memory O(V + F).
@@ -50,12 +50,20 @@ struct MultiscaleOptions {
   RefinementOptions refinement;        // relax.maxStrain is set from FitOptions::maxStrain
   GapFillingOptions gaps;
   int finalRelaxIterations = 2000;     // spring relaxation after gap filling
-  // Where gap filling had to fan and the result broke the limit, steps 2-5 are redone with the
-  // middle vertex of each fanned gap's chain added to the coarse boundary (the chains there get
-  // shorter, and the clustering and the fit change around them), up to this many times.
-  // Measured at 5 %: the body back x3 passes after 1 retry, the jumpsuit front x3 and the dress
-  // front x2 after 3 (fans per round 2, 3, 5, 5 and 2, 1, 1, 1: the fans move, but the gaps get
-  // fillable); the torso front x3 doubles its fans and its clustering fails on the second.
+  // Its stall window (SpringRelaxOptions::stallIterations). The levels' 25 stopped it too early:
+  // the skirt panel 3D subdivided twice at 1 % stalled at 1.00055 % after 100 iterations, and
+  // with 200 it converges (0.97 %).
+  int finalStallIterations = 200;
+  // Where gap filling had to fan gaps whose chains leave their edges (GapFillingResult::
+  // fannedChords; a straight piece of boundary fans exactly) and the result broke the limit or
+  // its pattern overlaps, steps 2-5 are redone with the middle vertex of each such gap's chain
+  // added to the coarse boundary (the chains there get shorter, and the clustering and the fit
+  // change around them), up to this many times. Measured at 5 %: the body back x3 passes after
+  // 1 retry, the jumpsuit front x3 and the dress front x2 after 3 (fans per round 2, 3, 5, 5 and
+  // 2, 1, 1, 1: the fans move, but the gaps get fillable). The torso front x3 first failed: its
+  // 12 straight fans were retried too, the added vertices on straight pieces of boundary made
+  // the clustering fail; with only the fans off their edges it passes after 3 retries at 5 %
+  // and 1 % (fans off their edges per round 1, 2, 1, 0 and 2, 2, 1, 0).
   int boundaryRetries = 4;
   // Experimental, off: split M's boundary edges at P's boundary vertices while refining (false:
   // the paper's scheme, boundary edges kept until gap filling). Measured: it gets the dress
