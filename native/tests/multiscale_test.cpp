@@ -242,15 +242,18 @@ TEST(GapFilling, StraightGapsAreFannedExactly) {
   EXPECT_LT(edgeStrains(r.mesh.V, r.mesh.U, uniqueEdges(r.mesh.F)).maxCoeff(), 1e-12);
 }
 
-FitResult multiscaleFit(const Patch& P, double limit) {
+// Method multiscale with a coarse patch of 250 vertices and no perturbed copies (fast).
+FitOptions multiscaleOptions(double limit) {
   FitOptions o;
   o.method = "multiscale";
   o.maxStrain = limit;
   o.perturbations = 0;
   o.multiscale.coarseVertices = 250;
   o.multiscale.coarsePerturbations = -1;
-  return fit(P, o);
+  return o;
 }
+
+FitResult multiscaleFit(const Patch& P, double limit) { return fit(P, multiscaleOptions(limit)); }
 
 void expectPromises(const Patch& P, const FitResult& r, double limit, bool sameSize = true) {
   const ClosestPointQuery onP(P.V, P.F);
@@ -274,26 +277,27 @@ TEST(Multiscale, GarmentSubdividedAtOneAndFivePercent) {
   }
 }
 
+// With `fewer` boundary retries the fit of P fails, saying `why`; with `enough` it keeps every
+// promise.
+void expectRetriesRescue(const Patch& P, double limit, int fewer, const std::string& why, int enough) {
+  FitOptions o = multiscaleOptions(limit);
+  o.multiscale.boundaryRetries = fewer;
+  try {
+    fit(P, o);
+    ADD_FAILURE() << "P now fits with " << fewer << " retries: pick a harder case for this test";
+  } catch (const FitError& e) {
+    EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+  }
+  o.multiscale.boundaryRetries = enough;
+  expectPromises(P, fit(P, o), limit);
+}
+
 // The dress front's boundary zigzags at its own mesh's scale: subdivided once, with a coarse
 // patch of 250 vertices, gap filling has to fan and breaks 5 %; with more coarse
 // boundary vertices at the fans (3 retries measured) it keeps every promise.
 TEST(Multiscale, FannedGapsAreRetriedWithMoreCoarseBoundaryVertices) {
   const Patch P = subdivided("garment_dress_front_diffavatar.obj", 1);  // 62k faces
-  FitOptions o;
-  o.method = "multiscale";
-  o.maxStrain = 0.05;
-  o.perturbations = 0;
-  o.multiscale.coarseVertices = 250;
-  o.multiscale.coarsePerturbations = -1;
-  o.multiscale.boundaryRetries = 0;
-  try {
-    fit(P, o);
-    ADD_FAILURE() << "the dress front x1 now fits without retries: pick a harder patch for this test";
-  } catch (const FitError& e) {
-    EXPECT_NE(std::string(e.what()).find("gap filling broke it"), std::string::npos) << e.what();
-  }
-  o.multiscale.boundaryRetries = MultiscaleOptions().boundaryRetries;
-  expectPromises(P, fit(P, o), 0.05);
+  expectRetriesRescue(P, 0.05, 0, "gap filling broke it", MultiscaleOptions().boundaryRetries);
 }
 
 // The torso front's boundary has teeth at its own mesh's scale: subdivided once, with a coarse
@@ -302,21 +306,7 @@ TEST(Multiscale, FannedGapsAreRetriedWithMoreCoarseBoundaryVertices) {
 // retry (more coarse boundary vertices at that round's one fan) gives a valid pattern.
 TEST(Multiscale, OverlappingPatternsAreRetriedWithMoreCoarseBoundaryVertices) {
   const Patch P = subdivided("body_torso_front_cgal_man.obj", 1);  // 9.9k faces
-  FitOptions o;
-  o.method = "multiscale";
-  o.maxStrain = 0.03;
-  o.perturbations = 0;
-  o.multiscale.coarseVertices = 250;
-  o.multiscale.coarsePerturbations = -1;
-  o.multiscale.boundaryRetries = 3;
-  try {
-    fit(P, o);
-    ADD_FAILURE() << "the torso front x1 now fits after 3 retries: pick a harder case for this test";
-  } catch (const FitError& e) {
-    EXPECT_NE(std::string(e.what()).find("overlaps itself"), std::string::npos) << e.what();
-  }
-  o.multiscale.boundaryRetries = 4;
-  expectPromises(P, fit(P, o), 0.03);
+  expectRetriesRescue(P, 0.03, 3, "overlaps itself", 4);
 }
 
 // The slit panel of BoundaryCoarsening.SlitTipIsACoarseBoundaryVertex, fitted.
