@@ -52,7 +52,8 @@ bool unfoldStrip(const std::vector<Eigen::Vector3d>& pts, const std::vector<Eige
     // its shorter new edge: their lengths then change by at most ~ (minShape)^2 / 2 relative,
     // far below any strain limit. (A fraction of the base d, as before, stretched the short
     // edges of nearly straight chains: the skirt panel 3D x4 at 1 % kept 1.37 % there.)
-    const double y = std::max(std::sqrt(std::max(r1 * r1 - x * x, 0.0)), minShape * std::min(r1, r2));
+    const double y =
+        std::max(std::sqrt(std::max(r1 * r1 - x * x, 0.0)), minShape * std::min(r1, r2));
     u2[tk] = ui + x * e + y * right;
     if (!(shape2(u2[ti], u2[tk], u2[tj]) > 0)) ok = false;
   }

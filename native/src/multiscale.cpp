@@ -254,7 +254,8 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       Eigen::Index worst = 0;
       strain.maxCoeff(&worst);
       const bool inGaps =
-          !filled.fannedChords.empty() || std::max(edges(worst, 0), edges(worst, 1)) >= static_cast<int>(m.V.rows());
+          !filled.fannedChords.empty() ||
+          std::max(edges(worst, 0), edges(worst, 1)) >= static_cast<int>(m.V.rows());
       s << "the multiscale result exceeds the strain limit of " << 100 * options.maxStrain << " % (max "
         << 100 * strain.maxCoeff() << " % after " << last.iterations
         << " final relaxation iterations; " << filled.triangulated << " gaps triangulated, " << filled.fanned
@@ -267,7 +268,8 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       else
         s << "Allow a larger strain.";
     }
-    if (round > 0) s << " (Also after " << round << " retries with more coarse boundary vertices at the fans.)";
+    if (round > 0)
+      s << " (Also after " << round << " retries with more coarse boundary vertices at the fans.)";
     // Fans of gaps off their edges strain the pattern (or fold it): retry with more coarse
     // boundary vertices there.
     if (!filled.fannedChords.empty() && round < mo.boundaryRetries) {

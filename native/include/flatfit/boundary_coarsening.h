@@ -25,7 +25,8 @@
 // ends there (so no tiny segment is left before it). A segment over a slit tip leaves a gap whose
 // chain runs up one side of the slit and back down the other, which gap filling can only fan:
 // the skirt panel 3D subdivided twice ended at 190 % at a 5 % limit, with the tip in B it keeps
-// 4.6 % (x4: 31 % -> 4.8 % at 5 %, 75 % -> 0.97 % at 1 %). Convex corners (angle sums far
+// 4.6 % (x4: 31 % -> 4.8 % at 5 %; at 1 % 75 % -> 1.37 %, and 0.97 % with the lift of flat gap
+// triangles of gap_filling.h). Convex corners (angle sums far
 // below 180 degrees) are left to Eq. 9: at 120 degrees for both kinds the vest front x3's
 // clustering failed at a sharp convex corner.
 // Preconditions: P a valid patch. Cost: O(|dP|) (each segment scans its own chain once), plus

@@ -42,7 +42,7 @@
 namespace flatfit {
 
 struct GapFillingOptions {
-  double minShape = 1e-3;  // least height / shorter new edge of an unfolded gap triangle (flat ones are lifted)
+  double minShape = 1e-3;  // least height / shorter new edge of a flat unfolded gap triangle
   int maxChain = 400;      // a longer chain is not triangulated by the O(m^3) programme -> fan
 };
 

@@ -15,8 +15,9 @@
 // Every promise is checked on the output (strain over all edges from V and U, pattern validity,
 // boundary gap); a broken one throws FitError, except that where gap filling had to fan a gap
 // whose chain leaves its edge and the limit broke or the pattern overlaps, everything from the
-// CVD on is redone with more coarse boundary vertices at those fans (boundaryRetries). Stages are reported in FitResult::stages
-// ("boundary", "cvd", "coarse_<stage>" of the coarse fit, "level_j", "gap_filling").
+// CVD on is redone with more coarse boundary vertices at those fans (boundaryRetries). Stages
+// are reported in FitResult::stages ("boundary", "cvd", "coarse_<stage>" of the coarse fit,
+// "level_j", "gap_filling").
 // Preconditions: P a valid patch. Cost: the coarse fit (seconds) plus O(V) per level per
 // iteration; memory O(V + F).
 #pragma once
