@@ -124,8 +124,8 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   if (bo.segmentLength <= 0) bo.segmentLength = meanEdge(coarse);
   const BoundaryCoarseningResult B = coarsenBoundary(P, bo);
   report("boundary", static_cast<int>(B.vertices.size()), t0, nullptr);
-  // Steps 2-5, again with more coarse boundary vertices where gap filling had to fan and broke
-  // the limit (see MultiscaleOptions::boundaryRetries).
+  // Steps 2-5, again with more coarse boundary vertices where gap filling had to fan gaps off
+  // their edges and the limit broke or the pattern overlaps (MultiscaleOptions::boundaryRetries).
   std::vector<int> sites = B.vertices;
   // The options of steps 3-5 (the coarse fit's margins: see step 3 below).
   RefinementOptions ro = mo.refinement;
