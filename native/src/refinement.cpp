@@ -347,8 +347,20 @@ RefinementLevelResult refineLevel(PatternMesh& m, const ClosestPointQuery& onP, 
   r.faces = static_cast<int>(m.F.rows());
   const int threads = o.threads > 0 ? o.threads : static_cast<int>(std::thread::hardware_concurrency());
   if (ro.threads == 0) ro.threads = threads;
-  // The split can put a quad diagonal slightly past the limit: relax the split state first.
+  // The split can put a quad diagonal past the limit: relax the split state first, and where
+  // that does not get it back within the limit (or an edge between two fixed vertices is past
+  // it), repair the split in M and D (split_repair.h) and relax again.
+  const MatrixX3d split = m.V;
   SpringRelaxResult rr = relaxSprings(m, ro, progress);
+  if ((!rr.converged || rr.maxStrain > ro.maxStrain) && o.repair.sweeps > 0) {
+    m.V = split;
+    SplitRepairOptions so = o.repair;
+    so.target = (1 - ro.margin) * ro.maxStrain;
+    so.goal = ro.band * ro.maxStrain;
+    r.repair = repairSplitStrain(m, so);
+    r.relaxIterations += rr.iterations;
+    rr = relaxSprings(m, ro, progress);
+  }
   r.relaxIterations += rr.iterations;
   const double limit = ro.maxStrain;
   const double w = o.fitWeight * std::exp(-static_cast<double>(level));

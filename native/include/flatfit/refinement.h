@@ -7,7 +7,10 @@
 //   boundary edge is cut by the diagonal with the smaller strain), one with two boundary edges
 //   two. Boundary edges are never split, so M's boundary vertices stay the coarse boundary B and
 //   the gap to P's boundary is filled at the end (gap_filling.h). D's triangles are split into
-//   similar / convex pieces, so D stays free of flips and overlaps.
+//   similar / convex pieces, so D stays free of flips and overlaps. The split state is relaxed
+//   (below); where that does not bring it within the limit (a quad diagonal of a thin boundary
+//   triangle, or an edge between two fixed vertices), the split is repaired in M and D
+//   together (split_repair.h) and relaxed again.
 // - Local fit (Eqs. 7, 8): h_i = c_i - v_i with c_i the closest point on the dense P, filtered
 //   `filterIterations` times by h_i <- mean of the neighbours' h (Eq. 7), then
 //     v_i += w / |N_i| ( h_i / |h_i| sum_k |v_i v_k| + sum_k (v_k - v_i) ),  w = w_fit (Eq. 8),
@@ -62,6 +65,7 @@
 #include "flatfit/mesh.h"
 #include "flatfit/progress.h"
 #include "flatfit/remesh.h"
+#include "flatfit/split_repair.h"
 
 namespace flatfit {
 
@@ -111,6 +115,8 @@ struct RefinementOptions {
   int filterIterations = 3;  // Laplacian filtering passes of h (Eq. 7), the paper's 3 to 5
   int rounds = 2;            // local fit + relaxation rounds per level
   int maxReverts = 4;        // safeguard rounds (see above)
+  SplitRepairOptions repair;  // after the split (sweeps 0 = off); target and goal are set from
+                              // relax: (1 - margin) maxStrain and band maxStrain
   SpringRelaxOptions relax;  // its maxStrain is the limit
   int threads = 0;           // closest-point queries and relaxation (0 = hardware concurrency)
   // The optional steps of Sec. 3.1, applied at levels 1 .. remeshLevels / inflationLevels (the
@@ -130,6 +136,7 @@ struct RefinementLevelResult {
   double meanDistance = 0;   // mean |v - c| over vertices before the last fit round
   double maxStrain = 0;      // after the level
   bool converged = false;    // max strain <= limit
+  SplitRepairResult repair;  // of the split state
   RemeshResult remesh;       // when remeshed at this level
   InflationResult inflation; // of the last round, when inflated at this level
 };
