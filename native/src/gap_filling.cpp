@@ -63,13 +63,13 @@ bool unfoldStrip(const std::vector<Eigen::Vector3d>& pts, const std::vector<Eige
   return ok;
 }
 
-// Whether the polygon's chain (all but its ends) lies on its chord, in order: a fan of it is
-// exact (every chain vertex maps to its own place on the chord).
-bool chainOnChord(const MatrixX3d& V, const std::vector<int>& poly) {
-  const Eigen::Vector3d a = V.row(poly.front()), chord = V.row(poly.back()).transpose() - a;
+// Whether the chain (all points but the ends) lies on the chord, in order: a fan of it is exact
+// (every chain point maps to its own place on the chord).
+bool chainOnChord(const std::vector<Eigen::Vector3d>& points) {
+  const Eigen::Vector3d a = points.front(), chord = points.back() - a;
   double last = 0;
-  for (std::size_t k = 1; k + 1 < poly.size(); ++k) {
-    const Eigen::Vector3d p = V.row(poly[k]).transpose() - a;
+  for (std::size_t k = 1; k + 1 < points.size(); ++k) {
+    const Eigen::Vector3d p = points[k] - a;
     const double t = p.dot(chord) / chord.squaredNorm();
     if (p.cross(chord).norm() > 1e-6 * chord.squaredNorm() || t < last || t > 1) return false;
     last = t;
@@ -130,16 +130,14 @@ std::vector<Eigen::Vector3i> minimalAreaTriangulation(const std::vector<Eigen::V
 bool gapFillable(const std::vector<Eigen::Vector3d>& points, double minShape) {
   const int np = static_cast<int>(points.size());
   if (np < 3) return true;
-  const Eigen::Vector3d a = points[0], chord = points[np - 1] - a;
-  bool straight = true;
-  for (int k = 1; k + 1 < np && straight; ++k)
-    straight = (points[k] - a).cross(chord).norm() <= 1e-6 * chord.squaredNorm();
-  if (straight) return true;
+  if (chainOnChord(points)) return true;
+  const double chord = (points[np - 1] - points[0]).norm();
   const std::vector<Eigen::Vector3i> tris = minimalAreaTriangulation(points);
   for (const auto& tri : tris)
     if (degenerate3(points[tri[0]], points[tri[1]], points[tri[2]])) return false;
   std::vector<Eigen::Vector2d> u2(np);
-  return unfoldStrip(points, tris, Eigen::Vector2d(0, 0), Eigen::Vector2d(chord.norm(), 0), 1.0, minShape, u2);
+  return unfoldStrip(points, tris, Eigen::Vector2d(0, 0), Eigen::Vector2d(chord, 0), 1.0, minShape,
+                     u2);
 }
 
 std::vector<Eigen::Vector3i> minimalAreaTriangulation(const std::vector<Eigen::Vector3d>& p,
@@ -322,7 +320,9 @@ GapFillingResult fillBoundaryGaps(const PatternMesh& m, const std::vector<int>& 
     removed[f] = 1;
     for (int k = 0; k + 1 < np; ++k) added.emplace_back(poly[k], poly[k + 1], x);
     ++r.fanned;
-    if (!chainOnChord(out.V, poly)) r.fannedChords.emplace_back(pVertex[a], pVertex[b]);
+    std::vector<Eigen::Vector3d> points;
+    for (int v : poly) points.push_back(out.V.row(v).transpose());
+    if (!chainOnChord(points)) r.fannedChords.emplace_back(pVertex[a], pVertex[b]);
   }
   int kept = 0;
   for (int f = 0; f < m.F.rows(); ++f) kept += !removed[f];

@@ -217,6 +217,8 @@ TEST(GapFilling, GapFillableRejectsAFoldedStrip) {
   // chord gives a strip with folded triangles whose unfolding crosses itself.
   EXPECT_TRUE(gapFillable({{0, 0, 0}, {1, -0.3, 0}, {2, -0.4, 0}, {3, -0.3, 0}, {4, 0, 0}}));
   EXPECT_TRUE(gapFillable({{0, 0, 0}, {1, 0, 0}, {2, 0, 0}}));  // on the chord: fanned exactly
+  // On the chord's line but doubling back (a slit with straight sides): its fan would fold.
+  EXPECT_FALSE(gapFillable({{0, 0, 0}, {2, 0, 0}, {1, 0, 0}, {3, 0, 0}}));
   EXPECT_FALSE(gapFillable({{0, 0, 0}, {2, 1, 0}, {3, -1, 0}, {1, -1, 0}, {2.5, 0.5, 0}, {4, 0, 0}}));
 }
 

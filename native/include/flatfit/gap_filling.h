@@ -65,7 +65,7 @@ GapFillingResult fillBoundaryGaps(const PatternMesh& m, const std::vector<int>& 
 // Whether the gap between the chord points.front() points.back() and the chain between them
 // (P's boundary, in order) is filled by its minimal-area strip with an unfolding that neither
 // flips nor crosses itself (the first candidate above; the test is scale-free, so it holds for
-// any strain of the chord), or lies on the chord. Used by the boundary coarsening.
+// any strain of the chord), or lies on the chord in order. Used by the boundary coarsening.
 bool gapFillable(const std::vector<Eigen::Vector3d>& points, double minShape = 1e-3);
 // Minimal-area triangulation of the polygon `points` (in order): triangles as index triples
 // (i < k < j, oriented as the polygon), with as few degenerate triangles (degenerate3) as
