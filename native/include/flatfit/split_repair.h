@@ -36,11 +36,11 @@ struct PatternMesh;  // refinement.h
 struct SplitRepairOptions {
   double target = 0.0097;  // an edge above this strain is repaired
   double goal = 0.009;     // the solve pulls every strain of the region below this
-  double spring = 0.05;    // weight of sum sigma_e^2 (keeps the other edges from straining)
-  double stay = 0.1;       // weight of the moves (keeps M near where the fit put it)
-  int sweeps = 4;          // passes, each with one ring more around the edges left above target
+  double spring = 0.001;   // weight of sum sigma_e^2 (keeps the other edges from straining)
+  double stay = 0.001;     // weight of the moves (keeps M near where the fit put it)
+  int sweeps = 8;          // passes, each with one ring more around the edges left above target
   int maxRegion = 120;     // vertices; a larger region is left as it is
-  int steps = 20;          // Gauss-Newton steps per region and sweep
+  int steps = 40;          // Gauss-Newton steps per region and sweep
 };
 
 struct SplitRepairResult {
