@@ -190,6 +190,15 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     std::vector<const FitResult*> starts;  // the constrained coarse fit where it improved E, then the relaxed one
     if (tightFit.stages.size() > relaxedFit.stages.size()) starts.push_back(&tightFit);
     starts.push_back(&relaxedFit);
+    // Each start goes through steps 4 and 5; a start whose levels fail, or whose result breaks
+    // the limit with no fan off its edge (the final relaxation could not keep it: the skirt panel
+    // 3D x4 at 1 % from the constrained coarse fit, 1.31 %), hands over to the next.
+    GapFillingResult filled;
+    SpringRelaxResult last;
+    MatrixX2i edges;
+    Eigen::VectorXd strain;
+    PatternValidity valid;
+    auto kept = [&] { return valid.valid() && strain.maxCoeff() <= options.maxStrain; };
     for (std::size_t attempt = 0;; ++attempt) {
       const FitResult& coarseFit = *starts[attempt];
       result.stages.resize(stagesBefore);
@@ -222,26 +231,29 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
           failure = s.str();
         }
       }
-      if (failure.empty()) break;
-      if (attempt + 1 == starts.size()) throw FitError(gapFailure.empty() ? failure : gapFailure);
+      if (!failure.empty()) {
+        if (attempt + 1 == starts.size()) throw FitError(gapFailure.empty() ? failure : gapFailure);
+        continue;
+      }
+
+      // 5. Boundary gap filling (Sec. 3.2) and a last relaxation for the fans' apexes.
+      t0 = Clock::now();
+      if (mo.splitBoundary) insertBoundaryChains(m, P, mo.insertPasses);
+      filled = fillBoundaryGaps(m, m.source, P, mo.gaps);
+      last = relaxSprings(filled.mesh, fr, progress);
+      report("gap_filling", filled.gaps, t0, &filled.mesh);
+
+      result.V = std::move(filled.mesh.V);
+      result.U = std::move(filled.mesh.U);
+      result.F = std::move(filled.mesh.F);
+
+      // Promises, checked on the output alone.
+      edges = uniqueEdges(result.F);
+      strain = edgeStrains(result.V, result.U, edges);
+      valid = checkPattern(result.U, result.F);
+      if (kept() || !filled.fannedChords.empty() || attempt + 1 == starts.size()) break;
     }
-
-    // 5. Boundary gap filling (Sec. 3.2) and a last relaxation for the fans' apexes.
-    t0 = Clock::now();
-    if (mo.splitBoundary) insertBoundaryChains(m, P, mo.insertPasses);
-    GapFillingResult filled = fillBoundaryGaps(m, m.source, P, mo.gaps);
-    const SpringRelaxResult last = relaxSprings(filled.mesh, fr, progress);
-    report("gap_filling", filled.gaps, t0, &filled.mesh);
-
-    result.V = std::move(filled.mesh.V);
-    result.U = std::move(filled.mesh.U);
-    result.F = std::move(filled.mesh.F);
-
-    // Promises, checked on the output alone.
-    const MatrixX2i edges = uniqueEdges(result.F);
-    const Eigen::VectorXd strain = edgeStrains(result.V, result.U, edges);
-    const PatternValidity valid = checkPattern(result.U, result.F);
-    if (valid.valid() && strain.maxCoeff() <= options.maxStrain) break;
+    if (kept()) break;
     std::ostringstream s;
     if (!valid.valid()) {
       s << "the multiscale pattern is not a valid cutting pattern (" << valid.flipped << " flipped, "
