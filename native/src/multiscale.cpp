@@ -176,10 +176,11 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     // The levels need strain to spare: the constrained fitting leaves the coarse edges near the
     // limit, stretched and compressed, so the split's new directions can exceed it (the dense
     // shirt front at 1 %: level 1 ended at 1.18 %). So the coarse fit is relaxed to 90 % of the
-    // limit and kept below 95 %, and where a level still cannot keep the limit, step 4 is redone
-    // from the relaxed coarse fit, without the constrained fitting (the shirt at 1 % then passes
-    // with E / diagonal 0.0023; at 5 % the constrained coarse fit gives 0.00031 against 0.0016
-    // without). Both coarse states come from one run of the direct pipeline; running it again for
+    // limit and kept below 95 %, and where a level still cannot keep the limit (or the result
+    // breaks it without a fan, below), steps 4 and 5 are redone from the relaxed coarse fit,
+    // without the constrained fitting (at 5 % the constrained coarse fit gives the dense shirt
+    // E / diagonal 0.00031 against 0.0016 without; at 1 %, with the split repair of the levels,
+    // 0.0012 against 0.0023). Both coarse states come from one run of the direct pipeline; running it again for
     // the fallback, as before, gave bitwise the same results 8-21 % slower at 1 %, where the
     // fallback is common (the dense shirt front 7.2 -> 5.8 s, spot x4 10.0 -> 8.1 s).
     PatternMesh m;
