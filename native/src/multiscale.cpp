@@ -180,9 +180,10 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     // breaks it without a fan, below), steps 4 and 5 are redone from the relaxed coarse fit,
     // without the constrained fitting (at 5 % the constrained coarse fit gives the dense shirt
     // E / diagonal 0.00031 against 0.0016 without; at 1 %, with the split repair of the levels,
-    // 0.0012 against 0.0023). Both coarse states come from one run of the direct pipeline; running it again for
-    // the fallback, as before, gave bitwise the same results 8-21 % slower at 1 %, where the
-    // fallback is common (the dense shirt front 7.2 -> 5.8 s, spot x4 10.0 -> 8.1 s).
+    // 0.0012 against 0.0023). Both coarse states come from one run of the direct pipeline;
+    // running it again for the fallback, as before, gave bitwise the same results 8-21 % slower
+    // at 1 %, where the fallback was common (the dense shirt front 7.2 -> 5.8 s, spot x4 10.0 ->
+    // 8.1 s).
     PatternMesh m;
     const std::size_t stagesBefore = result.stages.size();
     const FitResult relaxedFit = fit(Ps, relaxedOnly, callback, &onP);
