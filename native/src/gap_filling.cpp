@@ -260,9 +260,9 @@ GapFillingResult fillBoundaryGaps(const PatternMesh& m, const std::vector<int>& 
     bool ok = false;
     std::vector<Eigen::Vector3i> tris;
     std::vector<Eigen::Vector2d> u2(np);
+    std::vector<Eigen::Vector3d> pts(np);
+    for (int k = 0; k < np; ++k) pts[k] = out.V.row(poly[k]).transpose();
     if (static_cast<int>(chain.size()) <= o.maxChain) {
-      std::vector<Eigen::Vector3d> pts(np);
-      for (int k = 0; k < np; ++k) pts[k] = out.V.row(poly[k]).transpose();
       // The gap in the plane of M's face (a, b, x): along the chord, and across it toward x.
       int x = -1;
       for (int k = 0; k < 3; ++k)
@@ -320,9 +320,7 @@ GapFillingResult fillBoundaryGaps(const PatternMesh& m, const std::vector<int>& 
     removed[f] = 1;
     for (int k = 0; k + 1 < np; ++k) added.emplace_back(poly[k], poly[k + 1], x);
     ++r.fanned;
-    std::vector<Eigen::Vector3d> points;
-    for (int v : poly) points.push_back(out.V.row(v).transpose());
-    if (!chainOnChord(points)) r.fannedChords.emplace_back(pVertex[a], pVertex[b]);
+    if (!chainOnChord(pts)) r.fannedChords.emplace_back(pVertex[a], pVertex[b]);
   }
   int kept = 0;
   for (int f = 0; f < m.F.rows(); ++f) kept += !removed[f];

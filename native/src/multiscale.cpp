@@ -71,17 +71,21 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   FitResult result;
 
   const ClosestPointQuery onP(P.V, P.F);
-  auto report = [&](const std::string& name, int iterations, Clock::time_point t0, const PatternMesh* m) {
+  // `strainOfM`: m's edge strains where the caller has them already.
+  auto report = [&](const std::string& name, int iterations, Clock::time_point t0,
+                    const PatternMesh* m, const Eigen::VectorXd* strainOfM = nullptr) {
     StageReport s;
     s.name = name;
     s.iterations = iterations;
     s.seconds = secondsSince(t0);
     if (m) {
-      const MatrixX2i edges = uniqueEdges(m->F);
-      const Eigen::VectorXd strain = edgeStrains(m->V, m->U, edges);
+      Eigen::VectorXd computed;
+      const Eigen::VectorXd& strain =
+          strainOfM ? *strainOfM : (computed = edgeStrains(m->V, m->U, uniqueEdges(m->F)));
       s.maxStrain = strain.maxCoeff();
       s.meanStrain = strain.mean();
-      if (mo.measureStages) s.error = areaWeightedMeanDistance(m->V, m->F, onP.queryAll(m->V, threads)) / diag;
+      if (mo.measureStages)
+        s.error = areaWeightedMeanDistance(m->V, m->F, onP.queryAll(m->V, threads)) / diag;
     }
     s.peakMemoryMiB = peakMemoryMiB();
     result.stages.push_back(s);
@@ -243,15 +247,14 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       if (mo.splitBoundary) insertBoundaryChains(m, P, mo.insertPasses);
       filled = fillBoundaryGaps(m, m.source, P, mo.gaps);
       last = relaxSprings(filled.mesh, fr, progress);
-      report("gap_filling", filled.gaps, t0, &filled.mesh);
+      // Promises, checked on the output alone (its strains also go into the stage report).
+      edges = uniqueEdges(filled.mesh.F);
+      strain = edgeStrains(filled.mesh.V, filled.mesh.U, edges);
+      report("gap_filling", filled.gaps, t0, &filled.mesh, &strain);
 
       result.V = std::move(filled.mesh.V);
       result.U = std::move(filled.mesh.U);
       result.F = std::move(filled.mesh.F);
-
-      // Promises, checked on the output alone.
-      edges = uniqueEdges(result.F);
-      strain = edgeStrains(result.V, result.U, edges);
       valid = checkPattern(result.U, result.F);
       if (kept() || !filled.fannedChords.empty() || attempt + 1 == starts.size()) break;
     }
