@@ -432,6 +432,8 @@ RefinementLevelResult refineLevel(PatternMesh& m, const ClosestPointQuery& onP, 
       rr = relaxSprings(m, ro, progress);
       r.relaxIterations += rr.iterations;
     }
+    // Undone whole: the next round would repeat this one exactly.
+    if (m.V == saved) break;
   }
   r.maxStrain = patternMeshMaxStrain(m);
   r.converged = r.maxStrain <= limit;

@@ -33,7 +33,9 @@
 // - Safeguard: when the relaxation does not get there, the endpoints of the violating edges
 //   (and a growing ring around them) go back to their positions before the fit, up to
 //   `maxReverts` times, finally the whole round is undone; so a level never leaves the strain
-//   limit when its split state was within it.
+//   limit when its split state was within it. A round undone whole ends the level's rounds:
+//   the next one would start from the same state and repeat it exactly (the dense shirt front
+//   at 1 %: every round of every level is undone; its fit 4.6 -> 3.0-3.4 s, the same output).
 // - Optional (paper: "only applied to the first two to three levels"), both off by default:
 //   remeshLevels > 0: area-equalising remeshing in D (remesh.h) at levels 1 .. remeshLevels,
 //   once, right after the split (so the safeguard's saved positions live on the final mesh);
