@@ -344,7 +344,9 @@ ClosestPointQuery::ClosestPointQuery(const MatrixX3d& V, const MatrixX3i& F)
 
 ClosestPointQuery::~ClosestPointQuery() = default;
 
-ClosestPoint ClosestPointQuery::query(const Vector3d& p) const {
+ClosestPoint ClosestPointQuery::query(const Vector3d& p) const { return query(p, -1); }
+
+ClosestPoint ClosestPointQuery::query(const Vector3d& p, int hint) const {
   const Impl& m = *impl_;
   if (!p.allFinite())
     throw std::runtime_error(
@@ -376,6 +378,16 @@ ClosestPoint ClosestPointQuery::query(const Vector3d& p) const {
   pq.z = static_cast<float>(q[2]);
   pq.time = 0.f;
   pq.radius = std::numeric_limits<float>::infinity();
+  // A hint starts the search at its face's distance, padded and rounded up as the callback
+  // shrinks it: the same answer without first descending toward far faces.
+  if (hint >= 0 && hint < m.F.rows()) {
+    const TrianglePoint t = closestPointOnTriangle(p, m.corner(hint, 0), m.corner(hint, 1), m.corner(hint, 2));
+    s.best2 = t.squaredDistance;
+    s.face = hint;
+    s.barycentric = t.barycentric;
+    const double r = std::sqrt(t.squaredDistance) / s.scale + s.padScaled;
+    pq.radius = std::nextafter(static_cast<float>(r), std::numeric_limits<float>::infinity());
+  }
   RTCPointQueryContext context;
   rtcInitPointQueryContext(&context);
   rtcPointQuery(m.scene, &pq, &context, pointQueryCallback, &s);
@@ -385,7 +397,13 @@ ClosestPoint ClosestPointQuery::query(const Vector3d& p) const {
 }
 
 std::vector<ClosestPoint> ClosestPointQuery::queryAll(const MatrixX3d& points, int threads) const {
+  return queryAll(points, threads, {});
+}
+
+std::vector<ClosestPoint> ClosestPointQuery::queryAll(const MatrixX3d& points, int threads,
+                                                      const std::vector<ClosestPoint>& hints) const {
   const Eigen::Index n = points.rows();
+  const bool hinted = static_cast<Eigen::Index>(hints.size()) == n;
   std::vector<ClosestPoint> result(static_cast<size_t>(n));
   if (n == 0) return result;
   if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -401,7 +419,8 @@ std::vector<ClosestPoint> ClosestPointQuery::queryAll(const MatrixX3d& points, i
       if (start >= n || failed.load(std::memory_order_relaxed)) return;
       const Eigen::Index end = std::min(n, start + kBlock);
       for (Eigen::Index i = start; i < end; ++i)
-        result[static_cast<size_t>(i)] = query(points.row(i).transpose());
+        result[static_cast<size_t>(i)] =
+            query(points.row(i).transpose(), hinted ? hints[static_cast<size_t>(i)].face : -1);
     }
   };
   if (threads == 1) {

@@ -116,7 +116,8 @@ class Solver {
   }
 
   void updateClosestPoints() {
-    const std::vector<ClosestPoint> cp = onP_.queryAll(V_, 1);
+    closest_ = onP_.queryAll(V_, 1, closest_);
+    const std::vector<ClosestPoint>& cp = closest_;
     target_.resize(cp.size());
     normal_.resize(cp.size());
     for (std::size_t p = 0; p < cp.size(); ++p) {
@@ -431,6 +432,7 @@ class Solver {
   std::vector<int> sign_;
   std::vector<double> minArea_;
   std::vector<double> area0_;
+  std::vector<ClosestPoint> closest_;  // of V_ at the last update (the next one's hints)
   std::vector<Eigen::Vector3d> target_, normal_, reference_;
   std::vector<char> upright_;
   Eigen::SparseMatrix<double> H_;

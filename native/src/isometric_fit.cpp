@@ -67,7 +67,7 @@ IsometricFitResult fitIsometric(const Patch& P, const ClosestPointQuery& onP, co
     X = std::move(next);
     r.steps = step;
 
-    cp = onP.queryAll(X, opt.threads);
+    cp = onP.queryAll(X, opt.threads, cp);
     const double E = areaWeightedMeanDistance(X, P.F, cp) / diag;
     r.errorHistory.push_back(E);
     if (outcome.converged && E < r.error) {

@@ -315,6 +315,34 @@ TEST(ClosestPoint, QueryAllEqualsQuery) {
   EXPECT_TRUE(q.queryAll(MatrixX3d(0, 3), 4).empty());
 }
 
+// A hint only bounds the search: any face, near or far, gives the exact distance (and the
+// point, but where several faces are equally close); none (-1, out of range) is a plain query.
+TEST(ClosestPoint, HintsNeverChangeTheDistance) {
+  for (const TestMesh& m : testMeshes()) {
+    SCOPED_TRACE(m.name);
+    const ClosestPointQuery q(m.V, m.F);
+    const double diag = q.diagonal();
+    const MatrixX3d P = randomPoints(m, 400, 23);
+    std::mt19937 rng(29);
+    std::uniform_int_distribution<int> face(0, int(m.F.rows()) - 1);
+    std::vector<ClosestPoint> hints(P.rows());
+    for (int i = 0; i < P.rows(); ++i) {
+      const Vector3d p = P.row(i);
+      const ClosestPoint plain = q.query(p);
+      const int kinds[] = {plain.face, face(rng), -1, int(m.F.rows())};
+      for (int hint : kinds) {
+        const ClosestPoint r = q.query(p, hint);
+        ASSERT_NEAR(r.distance, plain.distance, 1e-12 * diag) << "point " << i << " hint " << hint;
+        expectConsistent(q, p, r, m.name + " hinted point " + std::to_string(i));
+      }
+      hints[i].face = face(rng);
+    }
+    const std::vector<ClosestPoint> all = q.queryAll(P, 2, hints);
+    for (int i = 0; i < P.rows(); ++i)
+      ASSERT_NEAR(all[i].distance, q.query(P.row(i).transpose()).distance, 1e-12 * diag);
+  }
+}
+
 TEST(ClosestPoint, VertexNormalsOfAFlatGridPointUp) {
   const TestMesh m = perturbedGrid(10, 0.3, 0.0, 6);  // planar, counter-clockwise faces
   const ClosestPointQuery q(m.V, m.F);

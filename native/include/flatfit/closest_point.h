@@ -20,6 +20,10 @@
 // Cost: build O(F log F) time (Embree, multi-threaded), O(V + F) memory; a query visits
 // O(log F) BVH nodes and ~25 candidate triangles. Measured on the 114k-face shirt (2 shared
 // cores): build ~120 ms, ~2.5 us CPU per query. queryAll scales with the number of threads.
+// Far from a curved P a query meets many more candidates: the coarse fit of the hemisphere
+// subdivided to 256k faces at 1 % queries from 0.19 (12 % of the diagonal) inside the cap, ~110 us
+// each. A hint (the point's previous answer) starts the search at its distance: that whole fit
+// 33.8 -> 24.6 s, the same result.
 #pragma once
 
 #include <Eigen/Core>
@@ -63,10 +67,18 @@ class ClosestPointQuery {
 
   // Closest point on P to p. Thread safe. Throws std::runtime_error when p is not finite.
   ClosestPoint query(const Eigen::Vector3d& p) const;
+  // The same with `hint`, a face of P near p (e.g. the answer for p's previous position; -1 or
+  // out of range: none): the search starts at that face's distance instead of everywhere. The
+  // same distance as query(p); the face may differ where several are equally close.
+  ClosestPoint query(const Eigen::Vector3d& p, int hint) const;
 
   // Queries every row of `points` (#Q by 3) in parallel over `threads` std::threads
   // (0 = hardware concurrency); result[i] answers row i. Equal to calling query() per row.
   std::vector<ClosestPoint> queryAll(const MatrixX3d& points, int threads = 0) const;
+  // The same with hints[i].face as the hint of row i (ignored unless hints has #Q entries):
+  // for points that moved a little since `hints` was computed for them.
+  std::vector<ClosestPoint> queryAll(const MatrixX3d& points, int threads,
+                                     const std::vector<ClosestPoint>& hints) const;
 
   const MatrixX3d& vertexNormals() const;  // #V by 3 angle-weighted unit normals (0 if unused)
   double diagonal() const;                 // bounding-box diagonal of V
