@@ -9,6 +9,7 @@
 #include <thread>
 #include <vector>
 
+#include "flatfit/angle_sum.h"
 #include "flatfit/closest_point.h"
 #include "flatfit/metrics.h"
 #include "flatfit/pipeline.h"
@@ -26,19 +27,31 @@ double secondsSince(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-// The coarse boundary `sites` (P's boundary vertices in loop order) with the middle vertex, by
-// arc length, of P's boundary chain between the ends of each of `chords` added, in loop order.
-std::vector<int> withChainMiddles(const Patch& P, const std::vector<int>& sites,
-                                  const std::vector<std::pair<int, int>>& chords) {
+// The coarse boundary `sites` (P's boundary vertices in loop order) with more vertices on P's
+// boundary chain between the ends of each of `chords`, in loop order: the chain's notches (face-
+// angle sum above 180 + notchDegrees) not in `sites` yet where it has any, else its middle
+// vertex by arc length.
+std::vector<int> withChainVertices(const Patch& P, const std::vector<int>& sites,
+                                   const std::vector<std::pair<int, int>>& chords,
+                                   double notchDegrees) {
   const std::vector<int>& loop = P.topology.boundaryLoop;
   const int l = static_cast<int>(loop.size());
   std::vector<int> position(P.numVertices(), -1);
   for (int k = 0; k < l; ++k) position[loop[k]] = k;
+  const Eigen::VectorXd theta = angleSums(P.V, P.F);
+  const double notch = (180 + notchDegrees) * M_PI / 180;
   auto edgeAfter = [&](int k) { return (P.V.row(loop[k % l]) - P.V.row(loop[(k + 1) % l])).norm(); };
   std::vector<int> positions;
-  for (int v : sites) positions.push_back(position[v]);
+  std::vector<char> isSite(l, 0);
+  for (int v : sites) positions.push_back(position[v]), isSite[position[v]] = 1;
   for (const auto& [a, b] : chords) {
     const int ka = position[a], steps = (position[b] - ka + l) % l;
+    bool notched = false;
+    for (int i = 1; i < steps; ++i) {
+      const int k = (ka + i) % l;
+      if (theta[loop[k]] > notch && !isSite[k]) positions.push_back(k), notched = true;
+    }
+    if (notched) continue;
     double total = 0, along = 0;
     for (int i = 0; i < steps; ++i) total += edgeAfter(ka + i);
     int i = 0;
@@ -291,7 +304,8 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     // boundary vertices there.
     if (!filled.fannedChords.empty() && round < mo.boundaryRetries) {
       gapFailure = s.str();
-      const std::vector<int> more = withChainMiddles(P, sites, filled.fannedChords);
+      const std::vector<int> more =
+          withChainVertices(P, sites, filled.fannedChords, mo.retryNotchDegrees);
       if (more.size() > sites.size()) {
         sites = more;
         continue;

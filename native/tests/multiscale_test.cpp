@@ -304,11 +304,11 @@ TEST(Multiscale, FannedGapsAreRetriedWithMoreCoarseBoundaryVertices) {
 
 // The torso front's boundary has teeth at its own mesh's scale: subdivided once, with a coarse
 // mesh of 250 vertices, at 3 % gap filling has to fan gaps off their edges in the first rounds;
-// after 3 retries the strain is within the limit but the pattern overlaps itself, and the 4th
-// retry (more coarse boundary vertices at that round's one fan) gives a valid pattern.
+// after 5 retries the strain is within the limit but the pattern overlaps itself, and the 6th
+// retry (more coarse boundary vertices at that round's fan) gives a valid pattern.
 TEST(Multiscale, OverlappingPatternsAreRetriedWithMoreCoarseBoundaryVertices) {
   const Patch P = subdivided("body_torso_front_cgal_man.obj", 1);  // 9.9k faces
-  expectRetriesRescue(P, 0.03, 3, "overlaps itself", 4);
+  expectRetriesRescue(P, 0.03, 5, "overlaps itself", MultiscaleOptions().boundaryRetries);
 }
 
 // The slit panel of BoundaryCoarsening.SlitTipIsACoarseBoundaryVertex, fitted.

@@ -57,15 +57,28 @@ struct MultiscaleOptions {
   int finalStallIterations = 200;
   // Where gap filling had to fan gaps whose chains leave their edges (GapFillingResult::
   // fannedChords; a straight piece of boundary fans exactly) and the result broke the limit or
-  // its pattern overlaps, steps 2-5 are redone with the middle vertex of each such gap's chain
-  // added to the coarse boundary (the chains there get shorter, and the clustering and the fit
-  // change around them), up to this many times. Measured at 5 %: the body back x3 passes after
-  // 1 retry, the jumpsuit front x3 and the dress front x2 after 3 (fans per round 2, 3, 5, 5 and
-  // 2, 1, 1, 1: the fans move, but the gaps get fillable). The torso front x3 first failed: its
-  // 12 straight fans were retried too, the added vertices on straight pieces of boundary made
-  // the clustering fail; with only the fans off their edges it passes after 3 retries at 5 %
-  // and 1 % (fans off their edges per round 1, 2, 1, 0 and 2, 2, 1, 0).
-  int boundaryRetries = 4;
+  // its pattern overlaps, steps 2-5 are redone with the middle vertex (or the notches, below)
+  // of each such gap's chain added to the coarse boundary (the chains there get shorter, and
+  // the clustering and the fit change around them), up to this many times. Measured at 5 %, with
+  // middles only: the body back x3 passes after 1 retry, the jumpsuit front x3 and the dress front
+  // x2 after 3 (fans per round 2, 3, 5, 5 and 2, 1, 1, 1: the fans move, but the gaps get
+  // fillable). The torso front x3 first failed: its 12 straight fans were retried too, the added
+  // vertices on straight pieces of boundary made the clustering fail; with only the fans off their
+  // edges it passes after 3 retries at 5 % and 1 % (fans off their edges per round 1, 2, 1, 0 and
+  // 2, 2, 1, 0). With the notches below, the torso front subdivided once needs 6 at 3 % with a
+  // coarse patch of 250 vertices
+  // (Multiscale.OverlappingPatternsAreRetriedWithMoreCoarseBoundaryVertices; 4 without them).
+  int boundaryRetries = 6;
+  // A retry adds a fanned chain's notches instead of its middle where it has any: its vertices
+  // whose face-angle sum exceeds 180 degrees by more than this (a sharp inward corner of P's
+  // outline). M's edge across a notch's mouth covers the notch, so the chain runs into M's
+  // boundary face, and a middle vertex on one side of the notch leaves the tip inside M again
+  // (the dress front x2 at 1 %: a tip of 313 degrees; its fan moved over 4 retries and stayed at
+  // 75 %; with the tip added it passes after 1 retry, 13.5 s). As a reflex corner of every
+  // coarse boundary (BoundaryCoarseningOptions::cornerDegrees 90 instead of 150) it made other
+  // fits worse (body back x3 at 5 %: E / diagonal 0.00048 -> 0.0038) or fail (torso front x3
+  // at 1 %).
+  double retryNotchDegrees = 90;
   // Experimental, off: split M's boundary edges at P's boundary vertices while refining (false:
   // the paper's scheme, boundary edges kept until gap filling). Measured: it gets the dress
   // subdivided twice (249k faces) through refinement with shorter gap chains, but leaves 2-6 %
