@@ -381,7 +381,8 @@ ClosestPoint ClosestPointQuery::query(const Vector3d& p, int hint) const {
   // A hint starts the search at its face's distance, padded and rounded up as the callback
   // shrinks it: the same answer without first descending toward far faces.
   if (hint >= 0 && hint < m.F.rows()) {
-    const TrianglePoint t = closestPointOnTriangle(p, m.corner(hint, 0), m.corner(hint, 1), m.corner(hint, 2));
+    const TrianglePoint t =
+        closestPointOnTriangle(p, m.corner(hint, 0), m.corner(hint, 1), m.corner(hint, 2));
     s.best2 = t.squaredDistance;
     s.face = hint;
     s.barycentric = t.barycentric;
@@ -400,8 +401,8 @@ std::vector<ClosestPoint> ClosestPointQuery::queryAll(const MatrixX3d& points, i
   return queryAll(points, threads, {});
 }
 
-std::vector<ClosestPoint> ClosestPointQuery::queryAll(const MatrixX3d& points, int threads,
-                                                      const std::vector<ClosestPoint>& hints) const {
+std::vector<ClosestPoint> ClosestPointQuery::queryAll(
+    const MatrixX3d& points, int threads, const std::vector<ClosestPoint>& hints) const {
   const Eigen::Index n = points.rows();
   const bool hinted = static_cast<Eigen::Index>(hints.size()) == n;
   std::vector<ClosestPoint> result(static_cast<size_t>(n));
