@@ -22,6 +22,7 @@ using Clock = std::chrono::steady_clock;
 // Strain margins of the coarse fit (fractions of the limit), see step 3 of fitMultiscale.
 constexpr double kCoarseRelaxMargin = 0.10;
 constexpr double kCoarseConstrainedMargin = 0.05;
+constexpr double kCoarseLooserMargin = 0.08;  // the second constrained start, see step 3
 
 double secondsSince(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -211,7 +212,25 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     starts.push_back(&relaxedFit);
     // Each start goes through steps 4 and 5; a start whose levels fail, or whose result breaks
     // the limit with no fan off its edge (the final relaxation could not keep it: the skirt panel
-    // 3D x4 at 1 % from the constrained coarse fit, 1.31 %), hands over to the next.
+    // 3D x4 at 1 % from the constrained coarse fit, 1.31 %), hands over to the next. Where the
+    // constrained start fails, a second one kept below 92 % of the limit comes before the
+    // relaxed start: more room for the split, still most of the constrained fit's gain. Which
+    // start gets through is sensitive to small changes (a different vertex order of the dense
+    // shirt front at 1 %: level 1 reached 1.09 % from the first, E/diagonal 0.0021 from the
+    // relaxed start, 0.0011 from the second). As the only constrained start, the 92 % one made
+    // the dense sweep better on 7 of its 25 runs at 1 % and worse on 3 (the saddle x3
+    // 0.00026 -> 0.0022, whose 95 % start gets through) and on 3 at 5 % (the torso front x3
+    // 0.0024 -> 0.012).
+    FitResult looserFit;
+    auto addLooserStart = [&](std::size_t attempt) {
+      if (attempt != 0 || starts.size() != 2) return;
+      looserFit = relaxedFit;
+      FitOptions looser = direct;
+      looser.constrainedFit.margin = std::max(direct.constrainedFit.margin, kCoarseLooserMargin);
+      tightenFit(Ps, onP, looser, progress, looserFit);
+      if (looserFit.stages.size() > relaxedFit.stages.size())
+        starts.insert(starts.begin() + 1, &looserFit);
+    };
     GapFillingResult filled;
     SpringRelaxResult last;
     MatrixX2i edges;
@@ -251,6 +270,7 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
         }
       }
       if (!failure.empty()) {
+        addLooserStart(attempt);
         if (attempt + 1 == starts.size()) throw FitError(gapFailure.empty() ? failure : gapFailure);
         continue;
       }
@@ -269,7 +289,9 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       result.U = std::move(filled.mesh.U);
       result.F = std::move(filled.mesh.F);
       valid = checkPattern(result.U, result.F);
-      if (kept() || !filled.fannedChords.empty() || attempt + 1 == starts.size()) break;
+      if (kept() || !filled.fannedChords.empty()) break;
+      addLooserStart(attempt);
+      if (attempt + 1 == starts.size()) break;
     }
     if (kept()) break;
     std::ostringstream s;
