@@ -213,8 +213,10 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     // Each start goes through steps 4 and 5; a start whose levels fail, or whose result breaks
     // the limit with no fan off its edge (the final relaxation could not keep it: the skirt panel
     // 3D x4 at 1 % from the constrained coarse fit, 1.31 %), hands over to the next. Where the
-    // constrained start fails, a second one kept below 92 % of the limit comes before the
-    // relaxed start: more room for the split, still most of the constrained fit's gain. Which
+    // constrained start fails in the levels, a second one kept below 92 % of the limit comes
+    // before the relaxed start: more room for the split, still most of the constrained fit's
+    // gain. (Not where its result breaks the limit: the spot x5 at 1 % then ran all three
+    // starts through its five levels, 30 -> 47 s, and the relaxed one won as before.) Which
     // start gets through is sensitive to small changes (a different vertex order of the dense
     // shirt front at 1 %: level 1 reached 1.09 % from the first, E/diagonal 0.0021 from the
     // relaxed start, 0.0011 from the second). As the only constrained start, the 92 % one made
@@ -289,9 +291,7 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       result.U = std::move(filled.mesh.U);
       result.F = std::move(filled.mesh.F);
       valid = checkPattern(result.U, result.F);
-      if (kept() || !filled.fannedChords.empty()) break;
-      addLooserStart(attempt);
-      if (attempt + 1 == starts.size()) break;
+      if (kept() || !filled.fannedChords.empty() || attempt + 1 == starts.size()) break;
     }
     if (kept()) break;
     std::ostringstream s;
