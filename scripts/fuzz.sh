@@ -78,6 +78,11 @@ for t in "${targets[@]}"; do
     status=1
     summary+=("$t: FAILED (exit $rc) after $runs runs; see $log and $build/artifacts/")
     grep -E 'ERROR|flatfit fuzz|SUMMARY|runtime error|Test unit written' "$log" | head -20 >&2 || true
+    # The input itself, so that a CI log alone can replay it (artifacts stay on that machine).
+    for a in "$build/artifacts/$t-"*; do
+      [ -f "$a" ] && [ "$(stat -c %s "$a")" -le 1024 ] || continue
+      echo "fuzz: replay with: printf '$(od -An -tx1 -v "$a" | tr -d ' \n' | sed 's/../\\x&/g')' >in && $build/native/fuzz/$t in" >&2
+    done
   else
     summary+=("$t: $runs runs in ${secs} s, no crash ($(ls "$corpus" | wc -l) corpus inputs)")
   fi

@@ -137,7 +137,6 @@ Candidate runCandidate(const Patch& P, const ClosestPointQuery& onP, const Matri
   if (!fl.converged && closeFl.stepPositionWeight > options.flMesh.stepPositionWeight)
     fl = makeFlattenable(Pk, options.flMesh, progress);
   c.angleResidual = fl.maxAngleResidual;
-  c.flConverged = fl.converged;
   const double flSeconds = secondsSince(t0);
 
   t0 = Clock::now();
@@ -146,11 +145,17 @@ Candidate runCandidate(const Patch& P, const ClosestPointQuery& onP, const Matri
   c.stages.push_back(measure("fl_mesh", fl.iterations, flSeconds, P, onP, fl.V, layout.U));
   c.stages.push_back(measure("layout", layout.iterations, layoutSeconds, P, onP, fl.V, layout.U));
   MatrixX3d V0 = fl.V;
+  // Angle sums at 2*pi make M0 flattenable, but D0 is only as isometric as the layout got: on
+  // near-degenerate input (fuzzing) it can stall far from M0, so FL counts as done only where the
+  // measured strain of (M0, D0) is at most kFlStrain (on every sample it is below 4e-10).
+  const double layoutStrain = c.stages.back().maxStrain;
+  c.flConverged = fl.converged && layoutStrain <= kFlStrain;
   // When the angle-sum solver stalls short of its tolerance (measured floors 3.6e-4 .. 2.3e-2
-  // rad on some caps and covers), the pair (M0, D0) is relaxed to a strain of kFlStrain over all
-  // edges with the boundary fixed (relax.h). Where that succeeds, M0 is isometric to a valid
-  // pattern to that accuracy, i.e. flattenable, and its angle residual is re-measured.
-  if (!fl.converged && options.flFinishIterations > 0) {
+  // rad on some caps and covers), or the layout does, the pair (M0, D0) is relaxed to a strain of
+  // kFlStrain over all edges with the boundary fixed (relax.h). Where that succeeds, M0 is
+  // isometric to a valid pattern to that accuracy, i.e. flattenable, and its angle residual is
+  // re-measured.
+  if (!c.flConverged && options.flFinishIterations > 0) {
     t0 = Clock::now();
     PairRelaxOptions finish;
     finish.maxStrain = kFlStrain;
@@ -169,11 +174,15 @@ Candidate runCandidate(const Patch& P, const ClosestPointQuery& onP, const Matri
     c.stages.push_back(measure("fl_finish", r.iterations, secondsSince(t0), P, onP, r.V, r.U));
   }
   if (options.method == "fl") {
-    if (!c.flConverged)
-      throw FitError("FL-mesh processing did not converge (angle residual " +
-                     std::to_string(fl.maxAngleResidual) + " rad): " + fl.message +
+    if (!c.flConverged) {
+      const std::string why =
+          fl.converged ? "the layout of the FL mesh stalled at a strain of " + std::to_string(layoutStrain)
+                       : "FL-mesh processing did not converge (angle residual " +
+                             std::to_string(fl.maxAngleResidual) + " rad): " + fl.message;
+      throw FitError(why +
                      "; relaxing it to a flat pattern did not succeed either. The patch is too "
                      "curved for one flattenable piece with this boundary: cut it into smaller panels.");
+    }
     requireValidPattern(layout.U, P.F, "the FL-mesh layout");
     c.V = V0;
     c.U = layout.U;

@@ -164,6 +164,35 @@ TEST(Pipeline, AMissedLimitOffersTheClosestValidResult) {
   }
 }
 
+TEST(Pipeline, AnFlMeshCountsOnlyWhereItsPatternIsIsometric) {
+  // A loose angle tolerance lets FL processing stop on a mesh that is not flattenable, so its
+  // layout is far from isometric. That pair is neither a result (method direct: the closest-E
+  // result, were it counted) nor an FL mesh (method fl). Found by fit_fuzz (strain 1.5e6).
+  const Patch P = test::loadSample("animal_spot_side.obj");
+  FitOptions o;
+  o.maxStrain = 0.01;
+  o.perturbations = 0;
+  o.relax.maxIterations = 0;
+  o.constrainedFit.stages = 0;
+  o.flMesh.tolerance = 0.05;
+  o.flFinishIterations = 0;
+  try {
+    const FitResult r = fit(P, o);
+    ADD_FAILURE() << "no candidate can reach the limit without relaxation, yet a result came back (flMeshWon "
+                  << r.flMeshWon << ", max strain " << r.stages.back().maxStrain << ")";
+  } catch (const FitError& e) {
+    ASSERT_TRUE(e.bestEffort);
+    EXPECT_FALSE(e.bestEffort->flMeshWon);
+  }
+  o.method = "fl";
+  try {
+    fit(P, o);
+    FAIL() << "an FL mesh whose layout is not isometric came back";
+  } catch (const FitError& e) {
+    EXPECT_NE(std::string(e.what()).find("layout of the FL mesh stalled"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Pipeline, RejectsBadOptions) {
   const auto m = test::grid(3, 3);
   const Patch P = makePatch(m.V, m.F);
