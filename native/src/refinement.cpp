@@ -309,6 +309,14 @@ SpringRelaxResult relaxSprings(PatternMesh& m, const SpringRelaxOptions& o, cons
   };
 
   SpringRelaxResult r;
+  // An edge between two fixed vertices past the limit: no relaxation can keep the limit, so it
+  // returns at once, not converged, m unchanged. (Measured after gap filling at 1 %: every
+  // round that failed had one, 6.5-222 %, a fan of P's boundary vertices, and relaxed on for
+  // 200-1000 steps, 12 s of the jumpsuit front x3's 62 s.)
+  if (fixedMax > o.maxStrain) {
+    r.maxStrain = r.initialMaxStrain = std::max(step(), fixedMax);
+    return r;
+  }
   double best = std::numeric_limits<double>::infinity(), checkpoint = best;
   for (int it = 0;; ++it) {
     if (it % 16 == 0) progress.report("relax_springs", static_cast<double>(it) / std::max(o.maxIterations, 1));

@@ -183,6 +183,30 @@ TEST(Refinement, SpringRelaxationReachesTheLimitAndKeepsBoundary) {
     if (m.fixed[v]) EXPECT_EQ(m.V.row(v), before.row(v));
 }
 
+TEST(Refinement, SpringRelaxationGivesUpAtOnceOnARigidEdgePastTheLimit) {
+  // As above, with one boundary vertex moved along its edge: the boundary edges next to it are
+  // rigid (both ends fixed) and 3 % off, so no relaxation can reach 1 %.
+  const test::TriMesh flat = test::grid(12, 12);
+  PatternMesh m;
+  m.U = flat.V.leftCols(2);
+  m.V = flat.V;
+  m.F = flat.F;
+  m.fixed = buildTopology(static_cast<int>(m.V.rows()), m.F).isBoundaryVertex;
+  for (int v = 0; v < m.V.rows(); ++v)
+    if (!m.fixed[v]) m.V(v, 2) += 0.02 * std::sin(7.0 * v);
+  m.V(1, 0) += 0.03 * (m.V(2, 0) - m.V(1, 0));
+  const MatrixX3d before = m.V;
+  SpringRelaxOptions o;
+  o.maxStrain = 0.01;
+  o.maxIterations = 2000;
+  const SpringRelaxResult r = relaxSprings(m, o);
+  EXPECT_FALSE(r.converged);
+  EXPECT_EQ(r.iterations, 0);
+  EXPECT_EQ(m.V, before);
+  EXPECT_NEAR(r.maxStrain, patternMeshMaxStrain(m), 1e-12);
+  EXPECT_GT(r.maxStrain, 0.025);
+}
+
 TEST(GapFilling, MinimalAreaTriangulationIsMinimal) {
   // A convex pentagon in a plane: every triangulation has the same area; a non-convex "roof"
   // polygon has a strictly smaller one, chosen over the fan.

@@ -28,8 +28,10 @@
 //   in `stallIterations`) stops early and leaves it to the safeguard: the dense shirt at 1 %
 //   spent 16 s at its finest level, every relaxation there running to the cap; with the stall
 //   test 6 s, at the same E / diagonal (0.00225).
-//   It stops when the max strain over the edges with a free endpoint (| |v|/|u| - 1 |) is <= (1 - margin) s
-//   (an edge between two fixed vertices cannot change; its strain is only reported).
+//   It stops when the max strain over the edges with a free endpoint (| |v|/|u| - 1 |) is
+//   <= (1 - margin) s. An edge between two fixed vertices cannot change: its strain is only
+//   reported, and where it is past the limit the relaxation returns at once, not converged, m
+//   unchanged.
 // - Safeguard: when the relaxation does not get there, the endpoints of the violating edges
 //   (and a growing ring around them) go back to their positions before the fit, up to
 //   `maxReverts` times, finally the whole round is undone; so a level never leaves the strain
