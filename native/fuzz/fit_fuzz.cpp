@@ -1,8 +1,9 @@
 // libFuzzer target: validation + fit on small meshes built from the fuzzer's bytes, with tight
 // iteration caps so one input runs in milliseconds. A mesh either is refused by checkPatch with
 // a message, or fit() returns a result that keeps its promises (all numbers finite, pattern
-// valid, strain within the limit, boundary interpolated) or throws FitError / invalid_argument.
-// Anything else (crash, sanitizer report, NaN in a result, a broken promise) is a finding.
+// valid, strain within the limit or, method fl, 1e-6, boundary interpolated) or throws FitError /
+// invalid_argument. Anything else (crash, sanitizer report, NaN in a result, a broken promise) is a
+// finding.
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -103,13 +104,15 @@ void checkResult(const Patch& P, const FitOptions& o, const FitResult& r) {
     fuzz::fail("result of the wrong size");
   const PatternValidity pv = checkPattern(r.U, r.F);
   if (!pv.valid()) fuzz::fail("an invalid pattern was returned");
-  if (o.method == "direct") {
-    const Eigen::VectorXd s = edgeStrains(r.V, r.U, P.topology.edges);
-    if (s.size() && s.maxCoeff() > o.maxStrain * (1 + 1e-9))
-      fuzz::fail("strain " + std::to_string(s.maxCoeff()) + " above the limit " + std::to_string(o.maxStrain));
-    for (int b : P.topology.boundaryLoop)
-      if ((r.V.row(b) - P.V.row(b)).norm() > 1e-9 * P.diagonal()) fuzz::fail("boundary not interpolated");
-  }
+  // Method direct: within the limit; method fl: an FL mesh and its unfolding (strain <= 1e-6).
+  const double limit = o.method == "direct" ? o.maxStrain : 1e-6;
+  const Eigen::VectorXd s = edgeStrains(r.V, r.U, P.topology.edges);
+  if (s.size() && s.maxCoeff() > limit * (1 + 1e-9))
+    fuzz::fail("strain " + std::to_string(s.maxCoeff()) + " above the limit " +
+               std::to_string(limit) + " (method " + o.method + ")");
+  for (int b : P.topology.boundaryLoop)
+    if ((r.V.row(b) - P.V.row(b)).norm() > 1e-9 * P.diagonal())
+      fuzz::fail("boundary not interpolated");
 }
 
 }  // namespace
