@@ -162,16 +162,22 @@ TEST(Refinement, SplitKeepsStrainsBoundaryAndPattern) {
   EXPECT_LE(patternMeshMaxStrain(s), patternMeshMaxStrain(m) + 0.02);
 }
 
-TEST(Refinement, SpringRelaxationReachesTheLimitAndKeepsBoundary) {
+// A flat 12 x 12 grid as D, M the same with its interior moved off the plane (a few % strain).
+PatternMesh wavyGrid() {
   const test::TriMesh flat = test::grid(12, 12);
   PatternMesh m;
   m.U = flat.V.leftCols(2);
   m.V = flat.V;
   m.F = flat.F;
   m.fixed = buildTopology(static_cast<int>(m.V.rows()), m.F).isBoundaryVertex;
-  const MatrixX3d before = m.V;
   for (int v = 0; v < m.V.rows(); ++v)
     if (!m.fixed[v]) m.V(v, 2) += 0.02 * std::sin(7.0 * v);
+  return m;
+}
+
+TEST(Refinement, SpringRelaxationReachesTheLimitAndKeepsBoundary) {
+  PatternMesh m = wavyGrid();
+  const MatrixX3d before = m.V;
   SpringRelaxOptions o;
   o.maxStrain = 0.01;
   o.maxIterations = 2000;
@@ -186,14 +192,7 @@ TEST(Refinement, SpringRelaxationReachesTheLimitAndKeepsBoundary) {
 TEST(Refinement, SpringRelaxationGivesUpAtOnceOnARigidEdgePastTheLimit) {
   // As above, with one boundary vertex moved along its edge: the boundary edges next to it are
   // rigid (both ends fixed) and 3 % off, so no relaxation can reach 1 %.
-  const test::TriMesh flat = test::grid(12, 12);
-  PatternMesh m;
-  m.U = flat.V.leftCols(2);
-  m.V = flat.V;
-  m.F = flat.F;
-  m.fixed = buildTopology(static_cast<int>(m.V.rows()), m.F).isBoundaryVertex;
-  for (int v = 0; v < m.V.rows(); ++v)
-    if (!m.fixed[v]) m.V(v, 2) += 0.02 * std::sin(7.0 * v);
+  PatternMesh m = wavyGrid();
   m.V(1, 0) += 0.03 * (m.V(2, 0) - m.V(1, 0));
   const MatrixX3d before = m.V;
   SpringRelaxOptions o;
