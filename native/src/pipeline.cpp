@@ -176,12 +176,14 @@ Candidate runCandidate(const Patch& P, const ClosestPointQuery& onP, const Matri
   if (options.method == "fl") {
     if (!c.flConverged) {
       const std::string why =
-          fl.converged ? "the layout of the FL mesh stalled at a strain of " + std::to_string(layoutStrain)
-                       : "FL-mesh processing did not converge (angle residual " +
-                             std::to_string(fl.maxAngleResidual) + " rad): " + fl.message;
-      throw FitError(why +
-                     "; relaxing it to a flat pattern did not succeed either. The patch is too "
-                     "curved for one flattenable piece with this boundary: cut it into smaller panels.");
+          fl.converged
+              ? "the layout of the FL mesh stalled at a strain of " + std::to_string(layoutStrain)
+              : "FL-mesh processing did not converge (angle residual " +
+                    std::to_string(fl.maxAngleResidual) + " rad): " + fl.message;
+      throw FitError(
+          why +
+          "; relaxing it to a flat pattern did not succeed either. The patch is too "
+          "curved for one flattenable piece with this boundary: cut it into smaller panels.");
     }
     requireValidPattern(layout.U, P.F, "the FL-mesh layout");
     c.V = V0;

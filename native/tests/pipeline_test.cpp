@@ -178,8 +178,9 @@ TEST(Pipeline, AnFlMeshCountsOnlyWhereItsPatternIsIsometric) {
   o.flFinishIterations = 0;
   try {
     const FitResult r = fit(P, o);
-    ADD_FAILURE() << "no candidate can reach the limit without relaxation, yet a result came back (flMeshWon "
-                  << r.flMeshWon << ", max strain " << r.stages.back().maxStrain << ")";
+    ADD_FAILURE()
+        << "no candidate can reach the limit without relaxation, yet a result came back (flMeshWon "
+        << r.flMeshWon << ", max strain " << r.stages.back().maxStrain << ")";
   } catch (const FitError& e) {
     ASSERT_TRUE(e.bestEffort);
     EXPECT_FALSE(e.bestEffort->flMeshWon);
@@ -189,7 +190,8 @@ TEST(Pipeline, AnFlMeshCountsOnlyWhereItsPatternIsIsometric) {
     fit(P, o);
     FAIL() << "an FL mesh whose layout is not isometric came back";
   } catch (const FitError& e) {
-    EXPECT_NE(std::string(e.what()).find("layout of the FL mesh stalled"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("layout of the FL mesh stalled"), std::string::npos)
+        << e.what();
   }
 }
 
