@@ -202,6 +202,16 @@ struct QueryState {
   double best2 = std::numeric_limits<double>::infinity();
   int face = -1;
   Vector3d barycentric = Vector3d::Zero();
+
+  // Takes face f's closest point t as the best so far; returns the search radius for it: the
+  // exact distance plus the pad, in Embree's units, rounded up to a float.
+  float take(int f, const TrianglePoint& t) {
+    best2 = t.squaredDistance;
+    face = f;
+    barycentric = t.barycentric;
+    const double r = std::sqrt(t.squaredDistance) / scale + padScaled;
+    return std::nextafter(static_cast<float>(r), std::numeric_limits<float>::infinity());
+  }
 };
 
 bool pointQueryCallback(RTCPointQueryFunctionArguments* args) {
@@ -217,12 +227,7 @@ bool pointQueryCallback(RTCPointQueryFunctionArguments* args) {
   if ((lo - s->p).cwiseMax(s->p - hi).cwiseMax(0.0).squaredNorm() >= s->best2) return false;
   const TrianglePoint t = closestPointOnTriangle(s->p, a, b, c);
   if (!(t.squaredDistance < s->best2)) return false;
-  s->best2 = t.squaredDistance;
-  s->face = f;
-  s->barycentric = t.barycentric;
-  // Shrink the search sphere to the exact best distance plus the pad, rounded up to a float.
-  const double r = std::sqrt(t.squaredDistance) / s->scale + s->padScaled;
-  const float rf = std::nextafter(static_cast<float>(r), std::numeric_limits<float>::infinity());
+  const float rf = s->take(f, t);  // shrink the search sphere to it
   if (rf < args->query->radius) {
     args->query->radius = rf;
     return true;
@@ -381,13 +386,8 @@ ClosestPoint ClosestPointQuery::query(const Vector3d& p, int hint) const {
   // A hint starts the search at its face's distance, padded and rounded up as the callback
   // shrinks it: the same answer without first descending toward far faces.
   if (hint >= 0 && hint < m.F.rows()) {
-    const TrianglePoint t =
-        closestPointOnTriangle(p, m.corner(hint, 0), m.corner(hint, 1), m.corner(hint, 2));
-    s.best2 = t.squaredDistance;
-    s.face = hint;
-    s.barycentric = t.barycentric;
-    const double r = std::sqrt(t.squaredDistance) / s.scale + s.padScaled;
-    pq.radius = std::nextafter(static_cast<float>(r), std::numeric_limits<float>::infinity());
+    pq.radius = s.take(
+        hint, closestPointOnTriangle(p, m.corner(hint, 0), m.corner(hint, 1), m.corner(hint, 2)));
   }
   RTCPointQueryContext context;
   rtcInitPointQueryContext(&context);
