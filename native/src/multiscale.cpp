@@ -7,6 +7,8 @@
 #include <cmath>
 #include <sstream>
 #include <thread>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "flatfit/angle_sum.h"
@@ -66,7 +68,31 @@ std::vector<int> withChainVertices(const Patch& P, const std::vector<int>& sites
   return out;
 }
 
+// The largest strain of an edge of m between two fixed vertices: no relaxation changes it.
+double rigidStrain(const PatternMesh& m) {
+  const MatrixX2i edges = uniqueEdges(m.F);
+  const Eigen::VectorXd strain = edgeStrains(m.V, m.U, edges);
+  double worst = 0;
+  for (int k = 0; k < edges.rows(); ++k)
+    if (m.fixed[edges(k, 0)] && m.fixed[edges(k, 1)]) worst = std::max(worst, strain[k]);
+  return worst;
+}
+
 }  // namespace
+
+bool RoundSchedule::next(bool foretold, const std::vector<int>& retrySites) {
+  foretoldAny_ = foretoldAny_ || foretold;
+  if (!retrySites.empty() && retries_ < maxRetries_) {
+    sites_ = retrySites;
+    ++retries_;
+    return true;
+  }
+  if (!foretelling_ || !foretoldAny_) return false;
+  foretelling_ = false;
+  sites_ = first_;
+  retries_ = 0;
+  return true;
+}
 
 double peakMemoryMiB() {
   rusage u{};
@@ -142,9 +168,17 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   if (bo.segmentLength <= 0) bo.segmentLength = meanEdge(coarse);
   const BoundaryCoarseningResult B = coarsenBoundary(P, bo);
   report("boundary", static_cast<int>(B.vertices.size()), t0, nullptr);
-  // Steps 2-5, again with more coarse boundary vertices where gap filling had to fan gaps off
-  // their edges and the limit broke or the pattern overlaps (MultiscaleOptions::boundaryRetries).
-  std::vector<int> sites = B.vertices;
+  // Steps 2-5 run in rounds. Where gap filling has to fan gaps off their edges and the limit
+  // breaks or the pattern overlaps, the round is redone with more coarse boundary vertices at
+  // those fans (MultiscaleOptions::boundaryRetries). Gap filling on the coarse fit foretells
+  // those fans: M's boundary edges are the coarse mesh's throughout the levels, D's boundary
+  // moves little, and gap filling looks at nothing else (the body back and the torso front x3 at
+  // 1 %: the coarse fit fanned the same chords as the refined result in all 6 rounds that reached
+  // gap filling). Where such a fan also strains an edge between two of P's boundary vertices far
+  // past the limit (foretoldFanStrain), the round is retried before its levels. That can be
+  // wrong, as the refined M's fans lie in its own boundary triangles (the torso front subdivided
+  // once, 250 coarse vertices, at 3 %: a round foretold no such fan and had 3): where the rounds
+  // fail after foretelling any, they run again without foretelling (RoundSchedule).
   // The options of steps 3-5 (the coarse fit's margins: see step 3 below).
   RefinementOptions ro = mo.refinement;
   ro.relax.maxStrain = options.maxStrain;
@@ -162,8 +196,24 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   fr.threads = threads;
   fr.stallIterations = mo.finalStallIterations;
   const std::size_t stagesAfterBoundary = result.stages.size();
-  std::string gapFailure;  // why the last round failed in gap filling (a retry that fails otherwise says that)
-  for (int round = 0;; ++round) {
+
+  // A round's outcome. `foretold`: stopped before its levels, its coarse fit fans gaps off their
+  // edges; `reachedGaps`: failed after gap filling (its message says more than a failure before);
+  // `retrySites`: the coarse boundary with more vertices at its fans, if any.
+  struct Round {
+    bool kept = false, foretold = false, reachedGaps = false;
+    std::string failure;
+    std::vector<int> retrySites;
+  };
+  auto runRound = [&](const std::vector<int>& sites, bool foretell) {
+    Round outcome;
+    auto moreSites = [&](const std::vector<std::pair<int, int>>& fannedChords) {
+      std::vector<int> more;
+      if (!fannedChords.empty())
+        more = withChainVertices(P, sites, fannedChords, mo.retryNotchDegrees);
+      if (more.size() <= sites.size()) more.clear();
+      return more;
+    };
     result.stages.resize(stagesAfterBoundary);
     // 2. CVD coarsening (Sec. 3.1).
     t0 = Clock::now();
@@ -183,8 +233,12 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       } catch (const Cancelled&) {
         throw;
       } catch (const std::runtime_error& e) {
-        if (attempt >= 3) throw FitError(gapFailure.empty() ? e.what() : gapFailure);
-        co.seed += 7919;
+        if (attempt < 3) {
+          co.seed += 7919;
+          continue;
+        }
+        outcome.failure = e.what();
+        return outcome;
       }
     }
     report("cvd", cvd.passes, t0, nullptr);
@@ -202,9 +256,33 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     // running it again for the fallback, as before, gave bitwise the same results 8-21 % slower
     // at 1 %, where the fallback was common (the dense shirt front 7.2 -> 5.8 s, spot x4 10.0 ->
     // 8.1 s).
-    PatternMesh m;
+    auto coarseMesh = [&](const FitResult& coarseFit) {
+      PatternMesh c;
+      c.V = coarseFit.V;
+      c.U = coarseFit.U;
+      c.F = Ps.F;
+      c.fixed = Ps.topology.isBoundaryVertex;
+      c.source.assign(Ps.numVertices(), -1);
+      for (int v = 0; v < Ps.numVertices(); ++v)
+        c.source[v] = cvd.pVertex[levels == 0 ? v : Ps.inputIndex[v]];
+      return c;
+    };
     const std::size_t stagesBefore = result.stages.size();
     const FitResult relaxedFit = fit(Ps, relaxedOnly, callback, &onP);
+    // Foretold fans (see above), from the relaxed coarse fit: the constrained one fans the same
+    // gaps (measured on the retrying patches of the dense sweep), and the round is spared it.
+    if (foretell && levels > 0) {
+      const PatternMesh c = coarseMesh(relaxedFit);
+      const GapFillingResult foretold = fillBoundaryGaps(c, c.source, P, mo.gaps);
+      if (!foretold.fannedChords.empty() &&
+          rigidStrain(foretold.mesh) > mo.foretoldFanStrain * options.maxStrain)
+        outcome.retrySites = moreSites(foretold.fannedChords);
+      if (!outcome.retrySites.empty()) {
+        outcome.foretold = true;
+        return outcome;
+      }
+    }
+    PatternMesh m;
     FitResult tightFit = relaxedFit;
     tightenFit(Ps, onP, direct, progress, tightFit);
     std::vector<const FitResult*> starts;  // the constrained coarse fit where it improved E, then the relaxed one
@@ -252,14 +330,8 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       result.angleResidual = coarseFit.angleResidual;
       result.flConverged = coarseFit.flConverged;
 
-      m.V = coarseFit.V;
-      m.U = coarseFit.U;
-      m.F = Ps.F;
-      m.fixed = Ps.topology.isBoundaryVertex;
-      m.source.assign(Ps.numVertices(), -1);
-      for (int v = 0; v < Ps.numVertices(); ++v) m.source[v] = cvd.pVertex[levels == 0 ? v : Ps.inputIndex[v]];
-      std::string failure;
-      for (int j = 1; j <= levels && failure.empty(); ++j) {
+      m = coarseMesh(coarseFit);
+      for (int j = 1; j <= levels && outcome.failure.empty(); ++j) {
         t0 = Clock::now();
         const RefinementLevelResult level = refineLevel(m, onP, j, ro, progress, mo.splitBoundary ? &P : nullptr);
         m.source.resize(m.V.rows(), -1);
@@ -268,12 +340,13 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
           std::ostringstream s;
           s << "refinement level " << j << " could not keep the strain limit of " << 100 * options.maxStrain
             << " % (reached " << 100 * level.maxStrain << " %). Allow a larger strain or use fewer levels.";
-          failure = s.str();
+          outcome.failure = s.str();
         }
       }
-      if (!failure.empty()) {
+      if (!outcome.failure.empty()) {
         addLooserStart(attempt);
-        if (attempt + 1 == starts.size()) throw FitError(gapFailure.empty() ? failure : gapFailure);
+        if (attempt + 1 == starts.size()) return outcome;
+        outcome.failure.clear();
         continue;
       }
 
@@ -293,7 +366,9 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       valid = checkPattern(result.U, result.F);
       if (kept() || !filled.fannedChords.empty() || attempt + 1 == starts.size()) break;
     }
-    if (kept()) break;
+    outcome.kept = kept();
+    if (outcome.kept) return outcome;
+    outcome.reachedGaps = true;
     std::ostringstream s;
     if (!valid.valid()) {
       s << "the multiscale pattern is not a valid cutting pattern (" << valid.flipped << " flipped, "
@@ -320,19 +395,49 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       else
         s << "Allow a larger strain.";
     }
-    if (round > 0)
-      s << " (Also after " << round << " retries with more coarse boundary vertices at the fans.)";
-    // Fans of gaps off their edges strain the pattern (or fold it): retry with more coarse
-    // boundary vertices there.
-    if (!filled.fannedChords.empty() && round < mo.boundaryRetries) {
-      gapFailure = s.str();
-      const std::vector<int> more =
-          withChainVertices(P, sites, filled.fannedChords, mo.retryNotchDegrees);
-      if (more.size() > sites.size()) {
-        sites = more;
-        continue;
-      }
+    outcome.failure = s.str();
+    // Fans of gaps off their edges strain the pattern (or fold it): a retry adds coarse boundary
+    // vertices there.
+    outcome.retrySites = moreSites(filled.fannedChords);
+    return outcome;
+  };
+
+  RoundSchedule schedule(B.vertices, mo.boundaryRetries, mo.foretoldFanStrain > 0);
+  Round failed;  // the failure to report: the latest in retry order that reached gap filling
+  int failedRetries = -1;
+  // The rounds before the kept one, reported as two stages: foretold (stopped before their levels)
+  // and failed (run through).
+  StageReport foretoldRounds, failedRounds;
+  foretoldRounds.name = "foretold_rounds";
+  failedRounds.name = "failed_rounds";
+  for (;;) {
+    const auto roundStart = Clock::now();
+    if (schedule.retries() == 0)
+      failed = Round(), failedRetries = -1;  // a chain's failure is its own
+    const Round r = runRound(schedule.sites(), schedule.foretell());
+    if (r.kept) {
+      auto at = result.stages.begin() + static_cast<std::ptrdiff_t>(stagesAfterBoundary);
+      for (StageReport* s : {&failedRounds, &foretoldRounds})
+        if (s->iterations > 0) {
+          s->peakMemoryMiB = peakMemoryMiB();
+          at = result.stages.insert(at, *s);
+        }
+      break;
     }
+    StageReport& kind = r.foretold ? foretoldRounds : failedRounds;
+    ++kind.iterations;
+    kind.seconds += secondsSince(roundStart);
+    if (!r.foretold && std::make_pair(r.reachedGaps, schedule.retries()) >=
+                           std::make_pair(failed.reachedGaps, failedRetries)) {
+      failed = r;
+      failedRetries = schedule.retries();
+    }
+    if (schedule.next(r.foretold, r.retrySites)) continue;
+    std::ostringstream s;
+    s << failed.failure;
+    if (failed.reachedGaps && failedRetries > 0)
+      s << " (Also after " << failedRetries
+        << " retries with more coarse boundary vertices at the fans.)";
     throw FitError(s.str());
   }
   result.seconds = secondsSince(start);

@@ -334,6 +334,72 @@ TEST(Multiscale, OverlappingPatternsAreRetriedWithMoreCoarseBoundaryVertices) {
   expectRetriesRescue(P, 0.03, 5, "overlaps itself", MultiscaleOptions().boundaryRetries);
 }
 
+// The stage of `r` named `name` (nullptr if none).
+const StageReport* stage(const FitResult& r, const std::string& name) {
+  for (const StageReport& s : r.stages)
+    if (s.name == name) return &s;
+  return nullptr;
+}
+
+// The jumpsuit front subdivided once fails 5 rounds at 5 % with fans off their edges (coarse
+// patch of 250 vertices). Gap filling on their coarse fits foretells each of them, so they stop
+// before their levels, and the kept round is the same: bitwise the same result.
+TEST(Multiscale, RoundsWithForetoldFansStopBeforeTheirLevels) {
+  const Patch P = subdivided("garment_jumpsuit_front_gf.obj", 1);  // 24k faces
+  FitOptions o = multiscaleOptions(0.05);
+  const FitResult foretold = fit(P, o);
+  o.multiscale.foretoldFanStrain = 0;
+  const FitResult runThrough = fit(P, o);
+  expectPromises(P, foretold, 0.05);
+  ASSERT_TRUE(stage(foretold, "foretold_rounds"));
+  EXPECT_EQ(stage(foretold, "foretold_rounds")->iterations, 5);
+  EXPECT_FALSE(stage(foretold, "failed_rounds"));
+  ASSERT_TRUE(stage(runThrough, "failed_rounds"));
+  EXPECT_EQ(stage(runThrough, "failed_rounds")->iterations, 5);
+  EXPECT_FALSE(stage(runThrough, "foretold_rounds"));
+  EXPECT_EQ(foretold.F, runThrough.F);
+  EXPECT_EQ(foretold.V, runThrough.V);
+  EXPECT_EQ(foretold.U, runThrough.U);
+}
+
+// Foretold rounds are retries; where the chain of rounds fails after foretelling any, it runs
+// again from the first coarse boundary without foretelling.
+TEST(Multiscale, RoundsRunAgainWithoutForetellingWhereTheyFailAfterForetelling) {
+  RoundSchedule s({1, 5, 9}, 2, true);
+  EXPECT_TRUE(s.foretell());
+  ASSERT_TRUE(s.next(true, {1, 3, 5, 9}));  // stopped at foretold fans
+  EXPECT_EQ(s.sites(), (std::vector<int>{1, 3, 5, 9}));
+  EXPECT_EQ(s.retries(), 1);
+  EXPECT_TRUE(s.foretell());
+  ASSERT_TRUE(s.next(false, {1, 3, 5, 7, 9}));  // failed with fans as it ran
+  EXPECT_EQ(s.retries(), 2);
+  EXPECT_FALSE(s.foretell());                      // the last retry runs through
+  ASSERT_TRUE(s.next(false, {1, 2, 3, 5, 7, 9}));  // failed again: from the start, no foretelling
+  EXPECT_EQ(s.sites(), (std::vector<int>{1, 5, 9}));
+  EXPECT_EQ(s.retries(), 0);
+  EXPECT_FALSE(s.foretell());
+  ASSERT_TRUE(s.next(false, {1, 5, 7, 9}));
+  EXPECT_EQ(s.sites(), (std::vector<int>{1, 5, 7, 9}));
+  EXPECT_FALSE(s.foretell());
+  ASSERT_TRUE(s.next(false, {1, 3, 5, 7, 9}));
+  EXPECT_FALSE(s.next(false, {1, 3, 4, 5, 7, 9}));  // its retries used up: none left
+}
+
+// Without foretelling, or where nothing was foretold, a failed chain is not run again.
+TEST(Multiscale, RoundsRunOnceWhereNothingWasForetold) {
+  RoundSchedule off({1, 5, 9}, 2, false);
+  EXPECT_FALSE(off.foretell());
+  ASSERT_TRUE(off.next(false, {1, 3, 5, 9}));
+  EXPECT_FALSE(off.next(false, {}));
+  RoundSchedule unused({1, 5, 9}, 2, true);
+  ASSERT_TRUE(unused.next(false, {1, 3, 5, 9}));
+  EXPECT_TRUE(unused.foretell());
+  EXPECT_FALSE(unused.next(false, {}));
+  RoundSchedule noRetries({1, 5, 9}, 0, true);
+  EXPECT_FALSE(noRetries.foretell());
+  EXPECT_FALSE(noRetries.next(false, {1, 3, 5, 9}));
+}
+
 // The slit panel of BoundaryCoarsening.SlitTipIsACoarseBoundaryVertex, fitted.
 TEST(Multiscale, SlitPanelKeepsEveryPromise) {
   const Patch P = subdivided("garment_skirt_panel_3d_gf.obj", 2);  // 24k faces

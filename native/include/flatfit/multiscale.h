@@ -15,12 +15,17 @@
 // Every promise is checked on the output (strain over all edges from V and U, pattern validity,
 // boundary gap); a broken one throws FitError, except that where gap filling had to fan a gap
 // whose chain leaves its edge and the limit broke or the pattern overlaps, everything from the
-// CVD on is redone with more coarse boundary vertices at those fans (boundaryRetries). Stages
-// are reported in FitResult::stages ("boundary", "cvd", "coarse_<stage>" of the coarse fit,
+// CVD on is redone with more coarse boundary vertices at those fans (boundaryRetries), already
+// before the levels where gap filling on the coarse fit foretells them (foretoldFanStrain). Stages
+// are reported in FitResult::stages ("boundary", "failed_rounds" where rounds were retried: how
+// many and their time, then the kept round's "cvd", "coarse_<stage>" of the coarse fit,
 // "level_j", "gap_filling").
 // Preconditions: P a valid patch. Cost: the coarse fit (seconds) plus O(V) per level per
 // iteration; memory O(V + F).
 #pragma once
+
+#include <utility>
+#include <vector>
 
 #include "flatfit/boundary_coarsening.h"
 #include "flatfit/cvd.h"
@@ -69,6 +74,12 @@ struct MultiscaleOptions {
   // coarse patch of 250 vertices
   // (Multiscale.OverlappingPatternsAreRetriedWithMoreCoarseBoundaryVertices; 4 without them).
   int boundaryRetries = 6;
+  // A round is retried before its levels where gap filling on its relaxed coarse fit fans gaps
+  // off their edges and leaves an edge between two of P's boundary vertices (rigid: no
+  // relaxation changes it) strained past this many times the limit (0 = never; see
+  // fitMultiscale). Measured on the rounds of the retrying dense patches: rounds that then failed
+  // had 4.9-220 times the limit there, rounds that passed with such fans at most 1.1 times.
+  double foretoldFanStrain = 2;
   // A retry adds a fanned chain's notches instead of its middle where it has any: its vertices
   // whose face-angle sum exceeds 180 degrees by more than this (a sharp inward corner of P's
   // outline). M's edge across a notch's mouth covers the notch, so the chain runs into M's
@@ -85,6 +96,30 @@ struct MultiscaleOptions {
   // strain at 1 % limits that the relaxation cannot remove, and the dress still overlaps.
   bool splitBoundary = false;
   int insertPasses = 4;       // rounds of insertBoundaryChains before gap filling (splitBoundary)
+};
+
+// The order of fitMultiscale's rounds, each given by its coarse boundary (P's boundary vertices
+// in loop order). A round that fails with more coarse boundary vertices to try at its fans is
+// followed by a round with those, up to maxRetries times; a round stopped at foretold fans is
+// such a retry too. Foretelling can be wrong (a foretold round might have passed, a wrong fan
+// adds other vertices), so where that chain of rounds fails after foretelling any, a second one
+// runs from the first coarse boundary without foretelling: a fit never fails where it would pass
+// without it.
+class RoundSchedule {
+ public:
+  RoundSchedule(std::vector<int> sites, int maxRetries, bool foretell)
+      : first_(sites), sites_(std::move(sites)), maxRetries_(maxRetries), foretelling_(foretell) {}
+  const std::vector<int>& sites() const { return sites_; }  // the current round's
+  int retries() const { return retries_; }  // rounds before the current one in its chain
+  bool foretell() const { return foretelling_ && retries_ < maxRetries_; }
+  // Moves on after the current round failed (`foretold`: stopped at foretold fans; `retrySites`:
+  // the coarse boundary with more vertices at its fans, empty if none). False when none is left.
+  bool next(bool foretold, const std::vector<int>& retrySites);
+
+ private:
+  std::vector<int> first_, sites_;
+  int maxRetries_, retries_ = 0;
+  bool foretelling_, foretoldAny_ = false;
 };
 
 struct FitOptions;
