@@ -103,10 +103,11 @@ json stageJson(const StageReport& s) {
 }
 
 // Writes a fit's OBJ, optional SVG and report. `limitMet` is false for a --keep-best result.
-void writeFit(const FitArgs& a, const Patch& P, const FitResult& r, bool limitMet) {
+// `onP`: closest points on P.
+void writeFit(const FitArgs& a, const Patch& P, const ClosestPointQuery& onP, const FitResult& r,
+              bool limitMet) {
   // The promise is checked on what is written: metrics are recomputed from the output arrays
   // (written with 17 significant digits, so the file holds exactly these numbers).
-  const ClosestPointQuery onP(P.V, P.F);
   const Metrics m = evaluateResult(P, onP, r.V, r.U, r.F);
   std::ostringstream header;
   header << "flatfit " << a.options.method << " result for " << a.input << "\n"
@@ -160,8 +161,10 @@ int runFit(const FitArgs& a) {
       return true;
     };
   }
+  // Built once: the fit and the metrics of its output query the same P.
+  const ClosestPointQuery onP(P.V, P.F);
   try {
-    writeFit(a, P, fit(P, a.options, progress), true);
+    writeFit(a, P, onP, fit(P, a.options, progress, &onP), true);
   } catch (const FitError& e) {
     if (!e.bestEffort) throw;
     if (!a.keepBest) {
@@ -172,7 +175,7 @@ int runFit(const FitArgs& a) {
     }
     std::fprintf(stderr, "flatfit: fit failed: %s\nflatfit: --keep-best: writing the closest valid "
                  "result, which is OVER the strain limit\n", e.what());
-    writeFit(a, P, *e.bestEffort, false);
+    writeFit(a, P, onP, *e.bestEffort, false);
     return kExitInvalid;
   }
   return 0;

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <sstream>
 #include <thread>
 #include <tuple>
@@ -100,7 +101,8 @@ double peakMemoryMiB() {
   return u.ru_maxrss / 1024.0;  // Linux: kilobytes
 }
 
-FitResult fitMultiscale(const Patch& P, const FitOptions& options, const ProgressCallback& callback) {
+FitResult fitMultiscale(const Patch& P, const FitOptions& options, const ProgressCallback& callback,
+                        const ClosestPointQuery* onInput) {
   if (!(options.maxStrain > 0 && options.maxStrain < 1))
     throw std::invalid_argument("the strain limit must be between 0 and 1 (e.g. 0.05 for 5 %)");
   const MultiscaleOptions& mo = options.multiscale;
@@ -110,7 +112,9 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
   FitResult result;
 
-  const ClosestPointQuery onP(P.V, P.F);
+  std::unique_ptr<ClosestPointQuery> ownQuery;
+  if (!onInput) ownQuery = std::make_unique<ClosestPointQuery>(P.V, P.F);
+  const ClosestPointQuery& onP = onInput ? *onInput : *ownQuery;
   // `strainOfM`: m's edge strains where the caller has them already.
   auto report = [&](const std::string& name, int iterations, Clock::time_point t0,
                     const PatternMesh* m, const Eigen::VectorXd* strainOfM = nullptr) {

@@ -246,7 +246,7 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
               const ClosestPointQuery* target) {
   if (options.method == "multiscale" ||
       (options.method == "auto" && P.numFaces() > options.multiscaleAboveFaces))
-    return requireFinite(fitMultiscale(P, options, callback));
+    return requireFinite(fitMultiscale(P, options, callback, target));
   if (options.method == "auto") {
     FitOptions direct = options;
     direct.method = "direct";

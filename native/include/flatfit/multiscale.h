@@ -125,8 +125,12 @@ class RoundSchedule {
 struct FitOptions;
 struct FitResult;
 
+class ClosestPointQuery;
+
 // Called by fit() for method "multiscale" (and "auto" above FitOptions::multiscaleAboveFaces).
-FitResult fitMultiscale(const Patch& P, const FitOptions& options, const ProgressCallback& progress);
+// `onInput`: closest points on P built by the caller (nullptr: built here).
+FitResult fitMultiscale(const Patch& P, const FitOptions& options, const ProgressCallback& progress,
+                        const ClosestPointQuery* onInput = nullptr);
 
 // Process peak resident memory so far (MiB, getrusage), 0 where unsupported.
 double peakMemoryMiB();

@@ -111,6 +111,8 @@ class FitError : public std::runtime_error {
 
 // `target` (optional): fit onto this surface instead of P (the multiscale driver passes the dense
 // input while P is its coarse patch); E and the stage reports then measure against `target`.
+// Method multiscale fits onto P itself: there `target` must be built on P (the CLI shares one
+// with its metrics).
 FitResult fit(const Patch& P, const FitOptions& options = {}, const ProgressCallback& progress = {},
               const ClosestPointQuery* target = nullptr);
 
