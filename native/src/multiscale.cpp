@@ -181,8 +181,9 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   // gap filling). Where such a fan also strains an edge between two of P's boundary vertices far
   // past the limit (foretoldFanStrain), the round is retried before its levels. That can be
   // wrong, as the refined M's fans lie in its own boundary triangles (the torso front subdivided
-  // once, 250 coarse vertices, at 3 %: a round foretold no such fan and had 3): where the rounds
-  // fail after foretelling any, they run again without foretelling (RoundSchedule).
+  // once, 250 coarse vertices, at 3 %: a round foretold 1 fan within the limit and failed with
+  // 3): where the rounds fail after foretelling any, they run again without foretelling
+  // (RoundSchedule).
   // The options of steps 3-5 (the coarse fit's margins: see step 3 below).
   RefinementOptions ro = mo.refinement;
   ro.relax.maxStrain = options.maxStrain;
@@ -273,8 +274,9 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     };
     const std::size_t stagesBefore = result.stages.size();
     const FitResult relaxedFit = fit(Ps, relaxedOnly, callback, &onP);
-    // Foretold fans (see above), from the relaxed coarse fit: the constrained one fans the same
-    // gaps (measured on the retrying patches of the dense sweep), and the round is spared it.
+    // Foretold fans (see above), from the relaxed coarse fit: a round stopped here is spared the
+    // constrained fit, which fans the same gaps (the body back x3 at 1 %: the same 2 chords, the
+    // largest rigid strain 15.90 % against 15.94 %).
     if (foretell && levels > 0) {
       const PatternMesh c = coarseMesh(relaxedFit);
       const GapFillingResult foretold = fillBoundaryGaps(c, c.source, P, mo.gaps);
