@@ -17,9 +17,9 @@
 // whose chain leaves its edge and the limit broke or the pattern overlaps, everything from the
 // CVD on is redone with more coarse boundary vertices at those fans (boundaryRetries), already
 // before the levels where gap filling on the coarse fit foretells them (foretoldFanStrain). Stages
-// are reported in FitResult::stages ("boundary", "failed_rounds" where rounds were retried: how
-// many and their time, then the kept round's "cvd", "coarse_<stage>" of the coarse fit,
-// "level_j", "gap_filling").
+// are reported in FitResult::stages ("boundary"; "foretold_rounds" and "failed_rounds" where
+// rounds were retried: how many and their time; then the kept round's "cvd", "coarse_<stage>" of
+// the coarse fit, "level_j", "gap_filling").
 // Preconditions: P a valid patch. Cost: the coarse fit (seconds) plus O(V) per level per
 // iteration; memory O(V + F).
 #pragma once
