@@ -8,7 +8,6 @@
 #include <memory>
 #include <sstream>
 #include <thread>
-#include <tuple>
 #include <utility>
 #include <vector>
 
