@@ -85,11 +85,16 @@ struct MultiscaleOptions {
   // outline). M's edge across a notch's mouth covers the notch, so the chain runs into M's
   // boundary face, and a middle vertex on one side of the notch leaves the tip inside M again
   // (the dress front x2 at 1 %: a tip of 313 degrees; its fan moved over 4 retries and stayed at
-  // 75 %; with the tip added it passes after 1 retry, 13.5 s). As a reflex corner of every
+  // 75 %; with the tip added it passes after 1 retry, 13.5 s). A right angle is a notch too:
+  // with 90 degrees the body vest front subdivided once (forced to multiscale) missed its
+  // armhole corner of 269 degrees, next to the fanned chord's end, and failed at every limit
+  // from 1 to 10 % (the middles moved the fan along, the pattern overlapped). 45 also catches a
+  // corner of the dress front x2 (E / diagonal at 1 % 0.0046 -> 0.0029); 30 measured the same,
+  // 60 worse (the dress front x2 at 5 % then failed 2 rounds). As a reflex corner of every
   // coarse boundary (BoundaryCoarseningOptions::cornerDegrees 90 instead of 150) it made other
   // fits worse (body back x3 at 5 %: E / diagonal 0.00048 -> 0.0038) or fail (torso front x3
   // at 1 %).
-  double retryNotchDegrees = 90;
+  double retryNotchDegrees = 45;
   // Experimental, off: split M's boundary edges at P's boundary vertices while refining (false:
   // the paper's scheme, boundary edges kept until gap filling). Measured: it gets the dress
   // subdivided twice (249k faces) through refinement with shorter gap chains, but leaves 2-6 %
