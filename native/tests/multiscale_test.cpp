@@ -351,7 +351,8 @@ TEST(Multiscale, RetriesAddRightAngledNotchesOfTheChain) {
   o.multiscale.retryNotchDegrees = 90;
   try {
     fit(P, o);
-    ADD_FAILURE() << "P now fits without the right angle as a notch: pick a harder case for this test";
+    ADD_FAILURE()
+        << "P now fits without the right angle as a notch: pick a harder case for this test";
   } catch (const FitError& e) {
     EXPECT_NE(std::string(e.what()).find("after 3 retries"), std::string::npos) << e.what();
   }
