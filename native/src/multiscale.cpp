@@ -15,6 +15,7 @@
 #include "flatfit/closest_point.h"
 #include "flatfit/metrics.h"
 #include "flatfit/pipeline.h"
+#include "flatfit/split_repair.h"
 
 namespace flatfit {
 namespace {
@@ -359,7 +360,24 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       t0 = Clock::now();
       if (mo.splitBoundary) insertBoundaryChains(m, P, mo.insertPasses);
       filled = fillBoundaryGaps(m, m.source, P, mo.gaps);
+      // Where the relaxation does not get there, the filled state is repaired in M and D
+      // together (split_repair.h), as a level does after its split, and relaxed again. The skirt
+      // panel 3D x4 at 1 %: from the constrained coarse fit the relaxation stalled at 1.31 %
+      // (from 1.04 %, 265 edges over, next to 23 fans), and the relaxed start took over (E /
+      // diagonal 0.0061, 12.7 s); the repair gets it within the limit in one region (0.0016,
+      // 6.0 s).
+      const MatrixX3d filledV = filled.mesh.V;
       last = relaxSprings(filled.mesh, fr, progress);
+      if (!last.converged || last.maxStrain > options.maxStrain) {
+        filled.mesh.V = filledV;
+        SplitRepairOptions so = ro.repair;
+        so.target = (1 - fr.margin) * fr.maxStrain;
+        so.goal = fr.band * fr.maxStrain;
+        repairSplitStrain(filled.mesh, so);
+        const int before = last.iterations;
+        last = relaxSprings(filled.mesh, fr, progress);
+        last.iterations += before;
+      }
       // Promises, checked on the output alone (its strains also go into the stage report).
       edges = uniqueEdges(filled.mesh.F);
       strain = edgeStrains(filled.mesh.V, filled.mesh.U, edges);

@@ -342,23 +342,24 @@ const StageReport* stage(const FitResult& r, const std::string& name) {
 }
 
 // The vest front's armhole has a right-angled inward corner (269 degrees) next to the end of a
-// fanned chord. Subdivided once (coarse patch of 250 vertices) at 5 %: where a retry adds only
+// fanned chord. Subdivided once (coarse patch of 250 vertices) at 3 %: where a retry adds only
 // the chain's middle, the fan moves along the chain and every retry fails (gap filling breaks
 // the limit); with the corner added as a notch the first retry keeps every promise.
 TEST(Multiscale, RetriesAddRightAngledNotchesOfTheChain) {
   const Patch P = subdivided("body_vest_front_garmentcode.obj", 1);  // 19k faces
-  FitOptions o = multiscaleOptions(0.05);
+  FitOptions o = multiscaleOptions(0.03);
   o.multiscale.retryNotchDegrees = 90;
   try {
     fit(P, o);
     ADD_FAILURE()
         << "P now fits without the right angle as a notch: pick a harder case for this test";
   } catch (const FitError& e) {
-    EXPECT_NE(std::string(e.what()).find("after 3 retries"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("retries with more coarse boundary vertices"), std::string::npos)
+        << e.what();
   }
   o.multiscale.retryNotchDegrees = MultiscaleOptions().retryNotchDegrees;
   const FitResult r = fit(P, o);
-  expectPromises(P, r, 0.05);
+  expectPromises(P, r, 0.03);
   const StageReport* foretold = stage(r, "foretold_rounds");
   const StageReport* failed = stage(r, "failed_rounds");
   EXPECT_EQ((foretold ? foretold->iterations : 0) + (failed ? failed->iterations : 0), 1);

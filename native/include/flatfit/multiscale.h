@@ -4,7 +4,8 @@
 //     --direct pipeline on P_s, fitted onto the dense P (perturbation included)--> (M^0, D^0)
 //     --L refinement levels (refinement.h): split 1-to-4 in M and D, local fit + smoothing
 //       (Eqs. 7, 8), parallel spring relaxation--> (M^L, D^L)
-//     --(3.2) gap filling (gap_filling.h) + a last spring relaxation--> (M, D)
+//     --(3.2) gap filling (gap_filling.h) + a last spring relaxation (and where that does not
+//       get within the limit, a split repair, split_repair.h, and another)--> (M, D)
 // The number of levels L and the coarse size are chosen together so that the result has about
 // targetVertices vertices (P's count by default): L is the smallest level count with
 // (target - |dP|) / 4^L <= coarseVertices, and the coarse size is what 4^L splits (plus the
@@ -87,8 +88,9 @@ struct MultiscaleOptions {
   // (the dress front x2 at 1 %: a tip of 313 degrees; its fan moved over 4 retries and stayed at
   // 75 %; with the tip added it passes after 1 retry, 13.5 s). A right angle is a notch too:
   // with 90 degrees the body vest front subdivided once (forced to multiscale) missed its
-  // armhole corner of 269 degrees, next to the fanned chord's end, and failed at every limit
-  // from 1 to 10 % (the middles moved the fan along, the pattern overlapped). 45 also catches a
+  // armhole corner of 269 degrees, next to the fanned chord's end, and failed at 1 % and 3 %
+  // (the middles moved the fan along, the pattern overlapped; at 5 % it took 7 rounds); with 45
+  // it passes after one retry at every limit from 1 to 10 %. 45 also catches a
   // corner of the dress front x2 (E / diagonal at 1 % 0.0046 -> 0.0029); 30 measured the same,
   // 60 worse (the dress front x2 at 5 % then failed 2 rounds). As a reflex corner of every
   // coarse boundary (BoundaryCoarseningOptions::cornerDegrees 90 instead of 150) it made other
