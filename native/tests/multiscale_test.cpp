@@ -354,7 +354,8 @@ TEST(Multiscale, RetriesAddRightAngledNotchesOfTheChain) {
     ADD_FAILURE()
         << "P now fits without the right angle as a notch: pick a harder case for this test";
   } catch (const FitError& e) {
-    EXPECT_NE(std::string(e.what()).find("retries with more coarse boundary vertices"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("retries with more coarse boundary vertices"),
+              std::string::npos)
         << e.what();
   }
   o.multiscale.retryNotchDegrees = MultiscaleOptions().retryNotchDegrees;
