@@ -121,7 +121,6 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     StageReport s;
     s.name = name;
     s.iterations = iterations;
-    s.seconds = secondsSince(t0);
     if (m) {
       Eigen::VectorXd computed;
       const Eigen::VectorXd& strain =
@@ -131,6 +130,7 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       if (mo.measureStages)
         s.error = areaWeightedMeanDistance(m->V, m->F, onP.queryAll(m->V, threads)) / diag;
     }
+    s.seconds = secondsSince(t0);  // with its own measurements (the sleeve x3 at 1 %: 0.3-0.5 of 4 s)
     s.peakMemoryMiB = peakMemoryMiB();
     result.stages.push_back(s);
   };
@@ -273,7 +273,10 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       return c;
     };
     const std::size_t stagesBefore = result.stages.size();
+    const auto coarseStart = Clock::now();
     const FitResult relaxedFit = fit(Ps, relaxedOnly, callback, &onP);
+    double coarseSeconds = secondsSince(coarseStart);  // every fit of Ps (all candidates)
+    int coarseFits = static_cast<int>(std::max<std::size_t>(1, relaxedFit.candidates.size()));
     // Foretold fans (see above), from the relaxed coarse fit: a round stopped here is spared the
     // constrained fit, which fans the same gaps (the body back x3 at 1 %: the same 2 chords, the
     // largest rigid strain 15.90 % against 15.94 %).
@@ -290,7 +293,10 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     }
     PatternMesh m;
     FitResult tightFit = relaxedFit;
+    t0 = Clock::now();
     tightenFit(Ps, onP, direct, progress, tightFit);
+    coarseSeconds += secondsSince(t0);
+    ++coarseFits;
     std::vector<const FitResult*> starts;  // the constrained coarse fit where it improved E, then the relaxed one
     if (tightFit.stages.size() > relaxedFit.stages.size()) starts.push_back(&tightFit);
     starts.push_back(&relaxedFit);
@@ -308,12 +314,17 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     // 0.00026 -> 0.0022, whose 95 % start gets through) and on 3 at 5 % (the torso front x3
     // 0.0024 -> 0.012).
     FitResult looserFit;
+    double looserSeconds = 0;
     auto addLooserStart = [&](std::size_t attempt) {
       if (attempt != 0 || starts.size() != 2) return;
       looserFit = relaxedFit;
       FitOptions looser = direct;
       looser.constrainedFit.margin = std::max(direct.constrainedFit.margin, kCoarseLooserMargin);
+      const auto t = Clock::now();
       tightenFit(Ps, onP, looser, progress, looserFit);
+      looserSeconds = secondsSince(t);
+      coarseSeconds += looserSeconds;
+      ++coarseFits;
       if (looserFit.stages.size() > relaxedFit.stages.size())
         starts.insert(starts.begin() + 1, &looserFit);
     };
@@ -323,14 +334,31 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
     Eigen::VectorXd strain;
     PatternValidity valid;
     auto kept = [&] { return valid.valid() && strain.maxCoeff() <= options.maxStrain; };
+    const auto startsBegin = Clock::now();
     for (std::size_t attempt = 0;; ++attempt) {
       const FitResult& coarseFit = *starts[attempt];
       result.stages.resize(stagesBefore);
+      // The stages of this start's coarse fit, after the time of the coarse fits it does not
+      // use ("coarse_other": the other candidates, constrained fits of the other starts) and
+      // before the time of the starts that failed before it ("failed_starts": their levels and
+      // gap filling), so that the stages add up to the fit's time.
+      StageReport other, failedStarts;
+      other.name = "coarse_other";
+      other.iterations = coarseFits - 1 - static_cast<int>(coarseFit.stages.size() > relaxedFit.stages.size());
+      other.seconds = coarseSeconds;
+      failedStarts.name = "failed_starts";
+      failedStarts.iterations = static_cast<int>(attempt);
+      failedStarts.seconds = std::max(0.0, secondsSince(startsBegin) - looserSeconds);
+      for (const StageReport& s : coarseFit.stages) other.seconds -= s.seconds;
+      other.seconds = std::max(0.0, other.seconds);
+      if (other.iterations > 0) result.stages.push_back(other);
       for (StageReport s : coarseFit.stages) {
         s.name = "coarse_" + s.name;
-        s.peakMemoryMiB = peakMemoryMiB();
         result.stages.push_back(s);
       }
+      if (failedStarts.iterations > 0) result.stages.push_back(failedStarts);
+      for (std::size_t k = stagesBefore; k < result.stages.size(); ++k)
+        result.stages[k].peakMemoryMiB = peakMemoryMiB();
       result.candidates = coarseFit.candidates;
       result.bestCandidate = coarseFit.bestCandidate;
       result.angleResidual = coarseFit.angleResidual;

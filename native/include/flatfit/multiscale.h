@@ -19,8 +19,12 @@
 // CVD on is redone with more coarse boundary vertices at those fans (boundaryRetries), already
 // before the levels where gap filling on the coarse fit foretells them (foretoldFanStrain). Stages
 // are reported in FitResult::stages ("boundary"; "foretold_rounds" and "failed_rounds" where
-// rounds were retried: how many and their time; then the kept round's "cvd", "coarse_<stage>" of
-// the coarse fit, "level_j", "gap_filling").
+// rounds were retried: how many and their time; then the kept round's "cvd", "coarse_other"
+// where coarse fits ran that the kept start does not use (the other candidates, the constrained
+// fits of other starts: how many and their time beyond the kept one's), "coarse_<stage>" of the
+// kept start's coarse fit, "failed_starts" where starts failed before it in the levels or after
+// gap filling, "level_j", "gap_filling"). Each stage's time includes its own measurements, so
+// the stages add up to the fit's time.
 // Preconditions: P a valid patch. Cost: the coarse fit (seconds) plus O(V) per level per
 // iteration; memory O(V + F).
 #pragma once
@@ -51,7 +55,8 @@ struct MultiscaleOptions {
   // 0.00225, saddle x3 0.00248 -> 0.00223).
   int coarsePerturbations = 4;
   double coarsePerturbationsBelow = 0.02;
-  bool measureStages = true;    // E(M, P) after every stage (one closest-point pass each)
+  bool measureStages = true;    // E(M, P) after every stage (one closest-point pass each; the
+                                // sleeve x3 at 1 %: 0.3-0.5 s of 4 s)
   BoundaryCoarseningOptions boundary;  // segmentLength 0 = coarse mean edge length
   CvdOptions cvd;                      // sites is set by the driver
   RefinementOptions refinement;        // relax.maxStrain is set from FitOptions::maxStrain
