@@ -130,7 +130,8 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       if (mo.measureStages)
         s.error = areaWeightedMeanDistance(m->V, m->F, onP.queryAll(m->V, threads)) / diag;
     }
-    s.seconds = secondsSince(t0);  // with its own measurements (the sleeve x3 at 1 %: 0.3-0.5 of 4 s)
+    s.seconds =
+        secondsSince(t0);  // with its own measurements (the sleeve x3 at 1 %: 0.3-0.5 of 4 s)
     s.peakMemoryMiB = peakMemoryMiB();
     result.stages.push_back(s);
   };
@@ -344,7 +345,8 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       // gap filling), so that the stages add up to the fit's time.
       StageReport other, failedStarts;
       other.name = "coarse_other";
-      other.iterations = coarseFits - 1 - static_cast<int>(coarseFit.stages.size() > relaxedFit.stages.size());
+      other.iterations =
+          coarseFits - 1 - static_cast<int>(coarseFit.stages.size() > relaxedFit.stages.size());
       other.seconds = coarseSeconds;
       failedStarts.name = "failed_starts";
       failedStarts.iterations = static_cast<int>(attempt);

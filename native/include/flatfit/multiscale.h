@@ -55,8 +55,8 @@ struct MultiscaleOptions {
   // 0.00225, saddle x3 0.00248 -> 0.00223).
   int coarsePerturbations = 4;
   double coarsePerturbationsBelow = 0.02;
-  bool measureStages = true;    // E(M, P) after every stage (one closest-point pass each; the
-                                // sleeve x3 at 1 %: 0.3-0.5 s of 4 s)
+  bool measureStages = true;  // E(M, P) after every stage (one closest-point pass each; the
+                              // sleeve x3 at 1 %: 0.3-0.5 s of 4 s)
   BoundaryCoarseningOptions boundary;  // segmentLength 0 = coarse mean edge length
   CvdOptions cvd;                      // sites is set by the driver
   RefinementOptions refinement;        // relax.maxStrain is set from FitOptions::maxStrain
