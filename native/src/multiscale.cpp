@@ -130,8 +130,8 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       if (mo.measureStages)
         s.error = areaWeightedMeanDistance(m->V, m->F, onP.queryAll(m->V, threads)) / diag;
     }
-    s.seconds =
-        secondsSince(t0);  // with its own measurements (the sleeve x3 at 1 %: 0.3-0.5 of 4 s)
+    // With its own measurements (the sleeve x3 at 1 %: 0.3-0.5 s of 4 s).
+    s.seconds = secondsSince(t0);
     s.peakMemoryMiB = peakMemoryMiB();
     result.stages.push_back(s);
   };
