@@ -95,7 +95,7 @@ struct MultiscaleOptions {
   // with 90 degrees the body vest front subdivided once (forced to multiscale) missed its
   // armhole corner of 269 degrees, next to the fanned chord's end, and failed at 1 % and 3 %
   // (the middles moved the fan along, the pattern overlapped; at 5 % it took 7 rounds); with 45
-  // it passes after one retry at every limit from 1 to 10 %. 45 also catches a
+  // it passes after at most one retry at every limit from 1 to 10 %. 45 also catches a
   // corner of the dress front x2 (E / diagonal at 1 % 0.0046 -> 0.0029); 30 measured the same,
   // 60 worse (the dress front x2 at 5 % then failed 2 rounds). As a reflex corner of every
   // coarse boundary (BoundaryCoarseningOptions::cornerDegrees 90 instead of 150) it made other
