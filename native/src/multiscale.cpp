@@ -15,7 +15,6 @@
 #include "flatfit/closest_point.h"
 #include "flatfit/metrics.h"
 #include "flatfit/pipeline.h"
-#include "flatfit/split_repair.h"
 
 namespace flatfit {
 namespace {
@@ -396,18 +395,7 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       // (from 1.04 %, 265 edges over, next to 23 fans), and the relaxed start took over (E /
       // diagonal 0.0061, 12.7 s); the repair gets it within the limit in one region (0.0016,
       // 6.0 s).
-      const MatrixX3d filledV = filled.mesh.V;
-      last = relaxSprings(filled.mesh, fr, progress);
-      if (!last.converged || last.maxStrain > options.maxStrain) {
-        filled.mesh.V = filledV;
-        SplitRepairOptions so = ro.repair;
-        so.target = (1 - fr.margin) * fr.maxStrain;
-        so.goal = fr.band * fr.maxStrain;
-        repairSplitStrain(filled.mesh, so);
-        const int before = last.iterations;
-        last = relaxSprings(filled.mesh, fr, progress);
-        last.iterations += before;
-      }
+      last = relaxOrRepair(filled.mesh, fr, ro.repair, progress);
       // Promises, checked on the output alone (its strains also go into the stage report).
       edges = uniqueEdges(filled.mesh.F);
       strain = edgeStrains(filled.mesh.V, filled.mesh.U, edges);

@@ -337,6 +337,23 @@ SpringRelaxResult relaxSprings(PatternMesh& m, const SpringRelaxOptions& o, cons
   return r;
 }
 
+SpringRelaxResult relaxOrRepair(PatternMesh& m, const SpringRelaxOptions& relax, const SplitRepairOptions& repair,
+                                const Progress& progress, SplitRepairResult* repaired) {
+  const MatrixX3d start = m.V;
+  SpringRelaxResult rr = relaxSprings(m, relax, progress);
+  if ((rr.converged && rr.maxStrain <= relax.maxStrain) || repair.sweeps <= 0) return rr;
+  m.V = start;
+  SplitRepairOptions so = repair;
+  so.target = (1 - relax.margin) * relax.maxStrain;
+  so.goal = relax.band * relax.maxStrain;
+  const SplitRepairResult result = repairSplitStrain(m, so);
+  if (repaired) *repaired = result;
+  const int before = rr.iterations;
+  rr = relaxSprings(m, relax, progress);
+  rr.iterations += before;
+  return rr;
+}
+
 RefinementLevelResult refineLevel(PatternMesh& m, const ClosestPointQuery& onP, int level,
                                   const RefinementOptions& o, const Progress& progress, const Patch* P) {
   RefinementLevelResult r;
@@ -358,17 +375,7 @@ RefinementLevelResult refineLevel(PatternMesh& m, const ClosestPointQuery& onP, 
   // The split can put a quad diagonal past the limit: relax the split state first, and where
   // that does not get it back within the limit (or an edge between two fixed vertices is past
   // it), repair the split in M and D (split_repair.h) and relax again.
-  const MatrixX3d split = m.V;
-  SpringRelaxResult rr = relaxSprings(m, ro, progress);
-  if ((!rr.converged || rr.maxStrain > ro.maxStrain) && o.repair.sweeps > 0) {
-    m.V = split;
-    SplitRepairOptions so = o.repair;
-    so.target = (1 - ro.margin) * ro.maxStrain;
-    so.goal = ro.band * ro.maxStrain;
-    r.repair = repairSplitStrain(m, so);
-    r.relaxIterations += rr.iterations;
-    rr = relaxSprings(m, ro, progress);
-  }
+  SpringRelaxResult rr = relaxOrRepair(m, ro, o.repair, progress, &r.repair);
   r.relaxIterations += rr.iterations;
   const double limit = ro.maxStrain;
   const double w = o.fitWeight * std::exp(-static_cast<double>(level));

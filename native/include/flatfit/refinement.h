@@ -114,6 +114,14 @@ struct SpringRelaxResult {
 SpringRelaxResult relaxSprings(PatternMesh& m, const SpringRelaxOptions& options = {},
                                const Progress& progress = {});
 
+// relaxSprings on m; where that does not get m within the limit (or an edge between two fixed
+// vertices is past it) and repair.sweeps > 0, M goes back to where it was, the state is repaired
+// in M and D together (split_repair.h, its target and goal set from `relax`: (1 - margin) and
+// band times the limit) and relaxed again. Used after a level's split and after gap filling.
+// The result counts the iterations of both relaxations; `repaired` (if given) gets the repair's.
+SpringRelaxResult relaxOrRepair(PatternMesh& m, const SpringRelaxOptions& relax, const SplitRepairOptions& repair,
+                                const Progress& progress = {}, SplitRepairResult* repaired = nullptr);
+
 struct RefinementOptions {
   double fitWeight = 0.1;    // w_fit at level 0 (Eq. 8); level j uses fitWeight * e^-j
   int filterIterations = 3;  // Laplacian filtering passes of h (Eq. 7), the paper's 3 to 5
