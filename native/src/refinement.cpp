@@ -337,8 +337,9 @@ SpringRelaxResult relaxSprings(PatternMesh& m, const SpringRelaxOptions& o, cons
   return r;
 }
 
-SpringRelaxResult relaxOrRepair(PatternMesh& m, const SpringRelaxOptions& relax, const SplitRepairOptions& repair,
-                                const Progress& progress, SplitRepairResult* repaired) {
+SpringRelaxResult relaxOrRepair(PatternMesh& m, const SpringRelaxOptions& relax,
+                                const SplitRepairOptions& repair, const Progress& progress,
+                                SplitRepairResult* repaired) {
   const MatrixX3d start = m.V;
   SpringRelaxResult rr = relaxSprings(m, relax, progress);
   if ((rr.converged && rr.maxStrain <= relax.maxStrain) || repair.sweeps <= 0) return rr;

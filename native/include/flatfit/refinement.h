@@ -119,8 +119,9 @@ SpringRelaxResult relaxSprings(PatternMesh& m, const SpringRelaxOptions& options
 // in M and D together (split_repair.h, its target and goal set from `relax`: (1 - margin) and
 // band times the limit) and relaxed again. Used after a level's split and after gap filling.
 // The result counts the iterations of both relaxations; `repaired` (if given) gets the repair's.
-SpringRelaxResult relaxOrRepair(PatternMesh& m, const SpringRelaxOptions& relax, const SplitRepairOptions& repair,
-                                const Progress& progress = {}, SplitRepairResult* repaired = nullptr);
+SpringRelaxResult relaxOrRepair(PatternMesh& m, const SpringRelaxOptions& relax,
+                                const SplitRepairOptions& repair, const Progress& progress = {},
+                                SplitRepairResult* repaired = nullptr);
 
 struct RefinementOptions {
   double fitWeight = 0.1;    // w_fit at level 0 (Eq. 8); level j uses fitWeight * e^-j
