@@ -214,6 +214,22 @@ struct QueryState {
   }
 };
 
+// Whether triangle (a, b, c) lies farther from p than `distance`, told by its plane alone (a
+// lower bound of the distance to the triangle). Far from a curved P (inside a cap) hundreds of
+// candidates meet the search sphere, nearly tangent to it: their boxes reach into it, their
+// planes do not (the hemisphere x3 at 1 %: 1544 candidates per query of its coarse fit; the
+// whole fit 16.1 -> 11.7 s, the same result). Only where the sine of the angle at a exceeds
+// 1e-4, so that the computed normal's direction is off by < 1e-11: the margins cover that and
+// the round-off of the dot product, so a triangle that could be the closest is never skipped.
+bool planeFartherThan(const Vector3d& p, const Vector3d& a, const Vector3d& b, const Vector3d& c,
+                      double distance) {
+  const Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const Vector3d n = ab.cross(ac);
+  const double n2 = n.squaredNorm();
+  if (!(n2 > 1e-8 * ab.squaredNorm() * ac.squaredNorm())) return false;
+  return std::abs(n.dot(ap)) > std::sqrt(n2) * (distance * (1 + 1e-9) + 1e-10 * ap.norm());
+}
+
 bool pointQueryCallback(RTCPointQueryFunctionArguments* args) {
   auto* s = static_cast<QueryState*>(args->userPtr);
   const MatrixX3d& V = *s->V;
@@ -225,6 +241,7 @@ bool pointQueryCallback(RTCPointQueryFunctionArguments* args) {
   // dense shirt); the triangle's own box in double rejects most of them cheaply (-20 % time).
   const Vector3d lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
   if ((lo - s->p).cwiseMax(s->p - hi).cwiseMax(0.0).squaredNorm() >= s->best2) return false;
+  if (planeFartherThan(s->p, a, b, c, std::sqrt(s->best2))) return false;
   const TrianglePoint t = closestPointOnTriangle(s->p, a, b, c);
   if (!(t.squaredDistance < s->best2)) return false;
   const float rf = s->take(f, t);  // shrink the search sphere to it

@@ -254,6 +254,26 @@ TEST(ClosestPoint, NearSurfaceQueriesAreNeverPruned) {
   }
 }
 
+// Inside a cap, near its centre, most triangles are about equally far: the plane test
+// (closest_point.cpp) skips the near-tangent ones, and must never skip the closest.
+TEST(ClosestPoint, QueriesInsideACapAreExact) {
+  const TestMesh m = sample("cap_hemisphere_bff.obj");
+  const ClosestPointQuery q(m.V, m.F);
+  const double diag = q.diagonal();
+  const Vector3d lo = m.V.colwise().minCoeff(), hi = m.V.colwise().maxCoeff();
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<double> u(-0.5, 0.5);
+  for (int i = 0; i < 400; ++i) {
+    const Vector3d p = 0.5 * (lo + hi) + 0.6 * (hi - lo).cwiseProduct(Vector3d(u(rng), u(rng), u(rng)));
+    double best = std::numeric_limits<double>::infinity();
+    for (int g = 0; g < m.F.rows(); ++g)
+      best = std::min(best, closestPointOnTriangle(p, m.V.row(m.F(g, 0)), m.V.row(m.F(g, 1)),
+                                                   m.V.row(m.F(g, 2)))
+                                .squaredDistance);
+    ASSERT_LE(q.query(p).distance, std::sqrt(best) + 1e-15 * diag) << "point " << i;
+  }
+}
+
 TEST(ClosestPoint, PointsOnTheSurfaceHaveZeroDistance) {
   for (const TestMesh& m : testMeshes()) {
     SCOPED_TRACE(m.name);
