@@ -264,7 +264,8 @@ TEST(ClosestPoint, QueriesInsideACapAreExact) {
   std::mt19937 rng(31);
   std::uniform_real_distribution<double> u(-0.5, 0.5);
   for (int i = 0; i < 400; ++i) {
-    const Vector3d p = 0.5 * (lo + hi) + 0.6 * (hi - lo).cwiseProduct(Vector3d(u(rng), u(rng), u(rng)));
+    const Vector3d p =
+        0.5 * (lo + hi) + 0.6 * (hi - lo).cwiseProduct(Vector3d(u(rng), u(rng), u(rng)));
     double best = std::numeric_limits<double>::infinity();
     for (int g = 0; g < m.F.rows(); ++g)
       best = std::min(best, closestPointOnTriangle(p, m.V.row(m.F(g, 0)), m.V.row(m.F(g, 1)),
