@@ -200,6 +200,7 @@ struct QueryState {
   Vector3d p;        // query in P's coordinates (double)
   double padScaled;  // radius pad in Embree's (scaled) units, see query()
   double best2 = std::numeric_limits<double>::infinity();
+  double best = std::numeric_limits<double>::infinity();  // sqrt(best2), for the plane test
   int face = -1;
   Vector3d barycentric = Vector3d::Zero();
 
@@ -207,9 +208,10 @@ struct QueryState {
   // exact distance plus the pad, in Embree's units, rounded up to a float.
   float take(int f, const TrianglePoint& t) {
     best2 = t.squaredDistance;
+    best = std::sqrt(t.squaredDistance);
     face = f;
     barycentric = t.barycentric;
-    const double r = std::sqrt(t.squaredDistance) / scale + padScaled;
+    const double r = best / scale + padScaled;
     return std::nextafter(static_cast<float>(r), std::numeric_limits<float>::infinity());
   }
 };
@@ -241,7 +243,7 @@ bool pointQueryCallback(RTCPointQueryFunctionArguments* args) {
   // dense shirt); the triangle's own box in double rejects most of them cheaply (-20 % time).
   const Vector3d lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
   if ((lo - s->p).cwiseMax(s->p - hi).cwiseMax(0.0).squaredNorm() >= s->best2) return false;
-  if (planeFartherThan(s->p, a, b, c, std::sqrt(s->best2))) return false;
+  if (planeFartherThan(s->p, a, b, c, s->best)) return false;
   const TrianglePoint t = closestPointOnTriangle(s->p, a, b, c);
   if (!(t.squaredDistance < s->best2)) return false;
   const float rf = s->take(f, t);  // shrink the search sphere to it
