@@ -166,6 +166,101 @@ TrianglePoint closestPointOnTriangle(const Vector3d& p, const Vector3d& a, const
   return r;
 }
 
+// ---- clusters of faces ------------------------------------------------------------------------
+
+namespace {
+
+// A few nearby faces of P, with two bounds of their distance to a point: the box (in double)
+// and a slab, the range [lo, hi] of n . (x - center) over the cluster's vertices for a unit
+// normal n. Where P curves away from a far query point (inside a cap) the search sphere meets
+// thousands of faces' boxes near the closest point while their planes stay outside it; on a
+// cluster of nearly coplanar faces the slab is thin and tells that for all of them at once.
+struct Cluster {
+  Vector3d lo, hi;  // box of the faces' vertices
+  Vector3d center;  // of the box
+  Vector3d normal = Vector3d::Zero();  // unit, or zero where the faces' normals cancel
+  double slabLo = 0, slabHi = 0;       // n . (x - center) over the vertices x
+  double radius = 0;                   // half the box's diagonal
+  int begin = 0, end = 0;              // range in clusterFaces
+};
+
+constexpr int kClusterSize = 16;
+
+// Splits the faces (by their centroids, at the median along the longest axis of the centroids'
+// box) until each part has at most kClusterSize of them; returns the parts as clusters and
+// writes their faces, part after part, to `order`.
+std::vector<Cluster> buildClusters(const MatrixX3d& V, const MatrixX3i& F, std::vector<int>& order) {
+  const int n = static_cast<int>(F.rows());
+  MatrixX3d centroid(n, 3);
+  for (int f = 0; f < n; ++f)
+    centroid.row(f) = (V.row(F(f, 0)) + V.row(F(f, 1)) + V.row(F(f, 2))) / 3.0;
+  order.resize(static_cast<size_t>(n));
+  for (int f = 0; f < n; ++f) order[static_cast<size_t>(f)] = f;
+
+  std::vector<Cluster> clusters;
+  clusters.reserve(static_cast<size_t>(n / (kClusterSize / 2) + 1));
+  std::vector<std::pair<int, int>> stack{{0, n}};
+  while (!stack.empty()) {
+    const auto [begin, end] = stack.back();
+    stack.pop_back();
+    if (end - begin > kClusterSize) {
+      Vector3d lo = Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+      for (int i = begin; i < end; ++i) {
+        const Vector3d c = centroid.row(order[static_cast<size_t>(i)]).transpose();
+        lo = lo.cwiseMin(c), hi = hi.cwiseMax(c);
+      }
+      int axis;
+      (hi - lo).maxCoeff(&axis);
+      const int mid = begin + (end - begin) / 2;
+      std::nth_element(order.begin() + begin, order.begin() + mid, order.begin() + end,
+                       [&](int a, int b) { return centroid(a, axis) < centroid(b, axis); });
+      stack.push_back({begin, mid});
+      stack.push_back({mid, end});
+      continue;
+    }
+    Cluster c;
+    c.begin = begin, c.end = end;
+    c.lo = Vector3d::Constant(std::numeric_limits<double>::infinity()), c.hi = -c.lo;
+    Vector3d areaNormal = Vector3d::Zero();
+    for (int i = begin; i < end; ++i) {
+      const int f = order[static_cast<size_t>(i)];
+      const Vector3d a = V.row(F(f, 0)).transpose(), b = V.row(F(f, 1)).transpose(),
+                     d = V.row(F(f, 2)).transpose();
+      c.lo = c.lo.cwiseMin(a).cwiseMin(b).cwiseMin(d);
+      c.hi = c.hi.cwiseMax(a).cwiseMax(b).cwiseMax(d);
+      areaNormal += (b - a).cross(d - a);
+    }
+    c.center = 0.5 * (c.lo + c.hi);
+    c.radius = 0.5 * (c.hi - c.lo).norm();
+    const double len = areaNormal.norm();
+    if (len > 0) {
+      c.normal = areaNormal / len;
+      c.slabLo = std::numeric_limits<double>::infinity(), c.slabHi = -c.slabLo;
+      for (int i = begin; i < end; ++i)
+        for (int k = 0; k < 3; ++k) {
+          const double h = c.normal.dot(V.row(F(order[static_cast<size_t>(i)], k)).transpose() - c.center);
+          c.slabLo = std::min(c.slabLo, h), c.slabHi = std::max(c.slabHi, h);
+        }
+    }
+    clusters.push_back(c);
+  }
+  return clusters;
+}
+
+// Whether the cluster lies farther from p than `distance`, told by its box or its slab. The
+// margin covers the round-off of n . (p - center) and of the stored slab (a few ulps of
+// |p - center| + radius) and |n| = 1 +- 1e-15.
+bool clusterFartherThan(const Cluster& c, const Vector3d& p, double distance, double distance2) {
+  if ((c.lo - p).cwiseMax(p - c.hi).cwiseMax(0.0).squaredNorm() >= distance2) return true;
+  if (c.normal.isZero()) return false;
+  const Vector3d pc = p - c.center;
+  const double h = c.normal.dot(pc);
+  const double gap = std::max(c.slabLo - h, h - c.slabHi);
+  return gap > distance * (1 + 1e-9) + 1e-10 * (pc.norm() + c.radius);
+}
+
+}  // namespace
+
 // ---- the query structure ----------------------------------------------------------------------
 
 struct ClosestPointQuery::Impl {
@@ -177,6 +272,9 @@ struct ClosestPointQuery::Impl {
   // nor the position of P (e.g. millimetres far from the origin) costs float precision.
   Vector3d center = Vector3d::Zero();
   double scale = 1;
+  // Embree's primitives are clusters of up to kClusterSize nearby faces (see buildClusters).
+  std::vector<Cluster> clusters;
+  std::vector<int> clusterFaces;  // the faces of cluster k: [clusters[k].begin, clusters[k].end)
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
 
@@ -196,6 +294,8 @@ namespace {
 struct QueryState {
   const MatrixX3d* V;  // P (read only)
   const MatrixX3i* F;
+  const std::vector<Cluster>* clusters;
+  const std::vector<int>* clusterFaces;
   double scale;      // Embree frame = (P - center) / scale
   Vector3d p;        // query in P's coordinates (double)
   double padScaled;  // radius pad in Embree's (scaled) units, see query()
@@ -232,26 +332,51 @@ bool planeFartherThan(const Vector3d& p, const Vector3d& a, const Vector3d& b, c
   return std::abs(n.dot(ap)) > std::sqrt(n2) * (distance * (1 + 1e-9) + 1e-10 * ap.norm());
 }
 
+// Embree proposes a cluster whose box meets the search sphere; its faces are tried one by one.
 bool pointQueryCallback(RTCPointQueryFunctionArguments* args) {
   auto* s = static_cast<QueryState*>(args->userPtr);
+  const Cluster& cluster = (*s->clusters)[args->primID];
+  if (clusterFartherThan(cluster, s->p, s->best, s->best2)) return false;
   const MatrixX3d& V = *s->V;
   const MatrixX3i& F = *s->F;
-  const int f = static_cast<int>(args->primID);
-  const Vector3d a = V.row(F(f, 0)).transpose(), b = V.row(F(f, 1)).transpose(),
-                 c = V.row(F(f, 2)).transpose();
-  // Embree calls back for every triangle of a leaf that meets the sphere (~25 per query on the
-  // dense shirt); the triangle's own box in double rejects most of them cheaply (-20 % time).
-  const Vector3d lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
-  if ((lo - s->p).cwiseMax(s->p - hi).cwiseMax(0.0).squaredNorm() >= s->best2) return false;
-  if (planeFartherThan(s->p, a, b, c, s->best)) return false;
-  const TrianglePoint t = closestPointOnTriangle(s->p, a, b, c);
-  if (!(t.squaredDistance < s->best2)) return false;
-  const float rf = s->take(f, t);  // shrink the search sphere to it
-  if (rf < args->query->radius) {
-    args->query->radius = rf;
-    return true;
+  bool closer = false;
+  for (int i = cluster.begin; i < cluster.end; ++i) {
+    const int f = (*s->clusterFaces)[static_cast<size_t>(i)];
+    const Vector3d a = V.row(F(f, 0)).transpose(), b = V.row(F(f, 1)).transpose(),
+                   c = V.row(F(f, 2)).transpose();
+    // The triangle's own box in double rejects most of the cluster's faces cheaply.
+    const Vector3d lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
+    if ((lo - s->p).cwiseMax(s->p - hi).cwiseMax(0.0).squaredNorm() >= s->best2) continue;
+    if (planeFartherThan(s->p, a, b, c, s->best)) continue;
+    const TrianglePoint t = closestPointOnTriangle(s->p, a, b, c);
+    if (!(t.squaredDistance < s->best2)) continue;
+    const float rf = s->take(f, t);  // shrink the search sphere to it
+    if (rf < args->query->radius) {
+      args->query->radius = rf;
+      closer = true;
+    }
   }
-  return false;
+  return closer;
+}
+
+// Embree's box of cluster primID, in its frame (x - center) / scale, rounded outward so that it
+// holds the exact (double) box.
+struct BoundsData {
+  const std::vector<Cluster>* clusters;
+  Vector3d center;
+  double scale;
+};
+
+void clusterBounds(const RTCBoundsFunctionArguments* args) {
+  const auto* d = static_cast<const BoundsData*>(args->geometryUserPtr);
+  const Cluster& c = (*d->clusters)[args->primID];
+  const Vector3d lo = (c.lo - d->center) / d->scale, hi = (c.hi - d->center) / d->scale;
+  constexpr float inf = std::numeric_limits<float>::infinity();
+  auto down = [](double x) { return std::nextafter(static_cast<float>(x), -inf); };
+  auto up = [](double x) { return std::nextafter(static_cast<float>(x), inf); };
+  RTCBounds* b = args->bounds_o;
+  b->lower_x = down(lo[0]), b->lower_y = down(lo[1]), b->lower_z = down(lo[2]);
+  b->upper_x = up(hi[0]), b->upper_y = up(hi[1]), b->upper_z = up(hi[2]);
 }
 
 }  // namespace
@@ -338,22 +463,13 @@ ClosestPointQuery::ClosestPointQuery(const MatrixX3d& V, const MatrixX3i& F)
   if (!m.device) throwOnEmbreeError(nullptr, "rtcNewDevice");
   rtcSetDeviceErrorFunction(m.device, embreeErrorCallback, nullptr);
 
-  RTCGeometry geom = rtcNewGeometry(m.device, RTC_GEOMETRY_TYPE_TRIANGLE);
+  m.clusters = buildClusters(V, F, m.clusterFaces);
+  RTCGeometry geom = rtcNewGeometry(m.device, RTC_GEOMETRY_TYPE_USER);
   throwOnEmbreeError(m.device, "rtcNewGeometry");
-  auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(
-      geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), V.rows()));
-  auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-      geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), F.rows()));
-  if (!vb || !ib) {
-    rtcReleaseGeometry(geom);
-    throwOnEmbreeError(m.device, "rtcSetNewGeometryBuffer");
-    throw std::runtime_error("Embree returned no geometry buffer (out of memory?).");
-  }
-  const double inv = 1.0 / m.scale;
-  for (int i = 0; i < V.rows(); ++i)
-    for (int k = 0; k < 3; ++k) vb[3 * i + k] = static_cast<float>((V(i, k) - m.center[k]) * inv);
-  for (int f = 0; f < F.rows(); ++f)
-    for (int k = 0; k < 3; ++k) ib[3 * f + k] = static_cast<unsigned>(F(f, k));
+  BoundsData bounds{&m.clusters, m.center, m.scale};  // read while the scene is built below
+  rtcSetGeometryUserPrimitiveCount(geom, static_cast<unsigned>(m.clusters.size()));
+  rtcSetGeometryUserData(geom, &bounds);
+  rtcSetGeometryBoundsFunction(geom, clusterBounds, nullptr);
   rtcCommitGeometry(geom);
 
   m.scene = rtcNewScene(m.device);
@@ -382,12 +498,13 @@ ClosestPoint ClosestPointQuery::query(const Vector3d& p, int hint) const {
   // cannot even represent the point. Loop over the triangles instead.
   if (qmax > 1e5) return m.bruteForce(p);
 
-  QueryState s{&m.V, &m.F, m.scale, p, 0.0};
+  QueryState s{&m.V, &m.F, &m.clusters, &m.clusterFaces, m.scale, p, 0.0};
   // The pad. Embree prunes a BVH node when, in float, |clamp(q, lo, hi) - q|^2 > radius^2, with
-  // q the float query point and [lo, hi] the float node box (which encloses the float vertices
-  // exactly: min/max lose nothing). Compared with the exact double geometry this test is off by
-  // at most: the rounding of the vertices (coordinates within [-1, 1], so <= 2^-24 per axis),
-  // the rounding of the query point (<= 2^-24 * qmax per axis), and the float arithmetic of the
+  // q the float query point and [lo, hi] the float node box (which encloses the clusters' boxes,
+  // rounded outward from double, see clusterBounds). Compared with the exact double geometry
+  // this test is off by at most: the rounding of the boxes (outward, so none; a rounding to
+  // nearest would be <= 2^-24 per axis, coordinates being within [-1, 1]), the rounding of the
+  // query point (<= 2^-24 * qmax per axis), and the float arithmetic of the
   // test itself (a subtraction per axis and the sum of squares: a few ulps of the distance,
   // which is <= 2 sqrt(3) max(1, qmax) for any radius we set). In all that is below
   // 8 * FLT_EPSILON * max(1, qmax) in distance. We pad the exact double radius by

@@ -254,8 +254,8 @@ TEST(ClosestPoint, NearSurfaceQueriesAreNeverPruned) {
   }
 }
 
-// Inside a cap, near its centre, most triangles are about equally far: the plane test
-// (closest_point.cpp) skips the near-tangent ones, and must never skip the closest.
+// Inside a cap, near its centre, most triangles are about equally far: the plane and slab tests
+// (closest_point.cpp) skip the near-tangent faces and clusters, and must never skip the closest.
 TEST(ClosestPoint, QueriesInsideACapAreExact) {
   const TestMesh m = sample("cap_hemisphere_bff.obj");
   const ClosestPointQuery q(m.V, m.F);
@@ -272,6 +272,34 @@ TEST(ClosestPoint, QueriesInsideACapAreExact) {
                                                    m.V.row(m.F(g, 2)))
                                 .squaredDistance);
     ASSERT_LE(q.query(p).distance, std::sqrt(best) + 1e-15 * diag) << "point " << i;
+  }
+}
+
+// A sheet folded flat onto itself (the two layers 1e-6 of the diagonal apart, facing opposite
+// ways) and crumpled: clusters take faces of both layers, whose normals cancel or spread, so
+// their slabs are thick or absent. Queries between, beside and near the layers stay exact.
+TEST(ClosestPoint, FoldedAndCrumpledSheetsAreExact) {
+  const TestMesh grid = perturbedGrid(24, 0.3, 0.0, 41);
+  const int nv = int(grid.V.rows()), nf = int(grid.F.rows());
+  MatrixX3d V(2 * nv, 3);
+  MatrixX3i F(2 * nf, 3);
+  V << grid.V, grid.V;
+  V.bottomRows(nv).col(2).array() += 1e-6 * std::sqrt(2.0);
+  F << grid.F, grid.F.col(0), grid.F.col(2), grid.F.col(1);  // the upper layer reversed
+  F.bottomRows(nf).array() += nv;
+  std::mt19937 rng(43);
+  std::uniform_real_distribution<double> u(0, 1);
+  MatrixX3d crumpled = V;
+  for (int i = 0; i < crumpled.rows(); ++i) crumpled(i, 2) += 0.05 * u(rng);
+  for (const MatrixX3d* W : {&V, &crumpled}) {
+    const ClosestPointQuery q(*W, F);
+    const double diag = q.diagonal();
+    for (int i = 0; i < 500; ++i) {
+      const Vector3d p(1.2 * u(rng) - 0.1, 1.2 * u(rng) - 0.1,
+                       (i % 2 ? 2e-6 : 0.2) * (u(rng) - 0.25));
+      const Ref b = bruteForce(*W, F, p);
+      ASSERT_NEAR(q.query(p).distance, std::sqrt(b.d2), 1e-10 * diag) << "point " << i;
+    }
   }
 }
 

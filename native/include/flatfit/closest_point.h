@@ -5,11 +5,15 @@
 // (Sec. 2.1, Eq. 4) and the local fit of the refinement (Sec. 3.1, Eq. 8). Build it once per P and
 // share it: queries are const and safe to run from any number of threads at the same time.
 //
-// How it works: Embree stores P's vertices in float and its BVH only proposes candidate triangles
-// (rtcPointQuery with a user callback). The callback computes the exact closest point on each
-// candidate in double (region-based, Ericson, "Real-Time Collision Detection" 5.1.5) and shrinks
-// the search radius, padded so that float rounding can never prune the true closest triangle.
-// The answer therefore equals a brute-force loop over all triangles up to double round-off.
+// How it works: P's faces are grouped into clusters of up to 16 nearby ones (median splits of
+// their centroids), and Embree's BVH over the clusters' boxes (rounded outward to float) only
+// proposes candidate clusters (rtcPointQuery with a user callback). The callback rejects a
+// cluster by its box or by its slab (the range of its vertices along its mean normal), then
+// tries its faces: their boxes and planes reject most, and the exact closest point is computed
+// in double (region-based, Ericson, "Real-Time Collision Detection" 5.1.5) on the rest. Each
+// closer face shrinks the search radius, padded so that float rounding can never prune the true
+// closest face. The answer therefore equals a brute-force loop over all triangles up to double
+// round-off.
 //
 // Preconditions: at least one vertex and one face, indices in range, finite coordinates (else the
 // constructor throws std::runtime_error). Any triangle soup is accepted: P need not be a disk,
@@ -18,14 +22,14 @@
 // Accuracy: equal to a brute-force loop over all triangles up to double round-off (tested to
 // 1e-9 of the diagonal; the pad is tested by queries 1e-7 of the diagonal off the surface).
 // Cost: build O(F log F) time (Embree, multi-threaded), O(V + F) memory; a query visits
-// O(log F) BVH nodes and ~25 candidate triangles. Measured on the 114k-face shirt (2 shared
-// cores): build ~120 ms, ~2.5 us CPU per query. queryAll scales with the number of threads.
+// O(log F) BVH nodes and a few clusters. Measured on the 114k-face shirt (2 shared cores): build
+// ~35 ms, ~2.2 us CPU per query. queryAll scales with the number of threads.
 // Far from a curved P a query meets many more candidates: the coarse fit of the hemisphere
-// subdivided to 256k faces at 1 % queries from 0.19 (12 % of the diagonal) inside the cap, ~110 us
-// each. A hint (the point's previous answer) starts the search at its distance: that whole fit
-// 33.8 -> 24.6 s, the same result. There most candidates are near-tangent to the search sphere,
-// and a test of their planes skips them before the exact distance: 16.1 -> 11.7 s, the same
-// result again.
+// subdivided to 256k faces at 1 % queries from 0.19 (12 % of the diagonal) inside the cap, where
+// the search sphere meets ~1500 faces' boxes, nearly tangent to it. A hint (the point's previous
+// answer) starts the search at its distance (that whole fit 33.8 -> 24.6 s), a test of each
+// face's plane skips most faces before the exact distance (16.1 -> 11.7 s), and the slabs skip
+// whole clusters (13.5 -> 7.9 s), each time with the same result.
 #pragma once
 
 #include <Eigen/Core>
