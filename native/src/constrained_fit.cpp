@@ -116,7 +116,7 @@ class Solver {
   }
 
   void updateClosestPoints() {
-    closest_ = onP_.queryAll(V_, 1, closest_);
+    closest_ = onP_.queryAll(V_, o_.threads, closest_);
     const std::vector<ClosestPoint>& cp = closest_;
     target_.resize(cp.size());
     normal_.resize(cp.size());

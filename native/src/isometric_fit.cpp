@@ -7,6 +7,7 @@
 #include "flatfit/closest_point.h"
 #include "flatfit/fast_projection.h"
 #include "flatfit/metrics.h"
+#include "flatfit/thread_share.h"
 
 namespace flatfit {
 
@@ -33,7 +34,8 @@ IsometricFitResult fitIsometric(const Patch& P, const ClosestPointQuery& onP, co
   MatrixX3d velocity = MatrixX3d::Zero(nv, 3);
   MatrixX3d force(nv, 3);
 
-  std::vector<ClosestPoint> cp = onP.queryAll(X, opt.threads);
+  auto threads = [&] { return opt.share ? opt.share->threads() : opt.threads; };
+  std::vector<ClosestPoint> cp = onP.queryAll(X, threads());
   r.initialError = r.error = areaWeightedMeanDistance(X, P.F, cp) / diag;
   r.maxStrain = maxEdgeStrain(X, edges, rest);
   r.V = X;
@@ -67,7 +69,7 @@ IsometricFitResult fitIsometric(const Patch& P, const ClosestPointQuery& onP, co
     X = std::move(next);
     r.steps = step;
 
-    cp = onP.queryAll(X, opt.threads, cp);
+    cp = onP.queryAll(X, threads(), cp);
     const double E = areaWeightedMeanDistance(X, P.F, cp) / diag;
     r.errorHistory.push_back(E);
     if (outcome.converged && E < r.error) {

@@ -11,6 +11,7 @@
 #include "flatfit/closest_point.h"
 #include "flatfit/finite.h"
 #include "flatfit/metrics.h"
+#include "flatfit/thread_share.h"
 
 namespace flatfit {
 namespace {
@@ -30,18 +31,24 @@ double secondsSince(Clock::time_point t0) {
 
 // Measures a stage's output state with the shared metric definitions.
 StageReport measure(const char* name, int iterations, double seconds, const Patch& P,
-                    const ClosestPointQuery& onP, const MatrixX3d& V, const MatrixX2d& U) {
+                    const ClosestPointQuery& onP, const MatrixX3d& V, const MatrixX2d& U,
+                    int threads) {
   StageReport s;
   s.name = name;
   s.iterations = iterations;
   s.seconds = seconds;
-  s.error = areaWeightedMeanDistance(V, P.F, onP.queryAll(V, 1)) / P.diagonal();
+  s.error = areaWeightedMeanDistance(V, P.F, onP.queryAll(V, threads)) / P.diagonal();
   const Eigen::VectorXd strain = edgeStrains(V, U, P.topology.edges);
   s.maxStrain = strain.maxCoeff();
   s.meanStrain = strain.mean();
   for (int b : P.topology.boundaryLoop) s.boundaryGap = std::max(s.boundaryGap, (V.row(b) - P.V.row(b)).norm());
   s.boundaryGap /= P.diagonal();
   return s;
+}
+
+// Threads of a candidate's closest-point passes: its share of the run's (thread_share.h).
+int queryThreads(const FitOptions& options) {
+  return options.fit.share ? options.fit.share->threads() : std::max(1, options.fit.threads);
 }
 
 // Guard rail: no NaN or Inf leaves fit() (finite.h names the field).
@@ -100,11 +107,12 @@ void fitAndRelax(const Patch& P, const ClosestPointQuery& onP, const MatrixX3d& 
   for (;;) {
     auto t0 = Clock::now();
     const IsometricFitResult fitted = fitIsometric(P, onP, V0, U0, fitOptions, progress);
-    c.stages.push_back(measure("fit", fitted.steps, secondsSince(t0), P, onP, fitted.V, U0));
+    c.stages.push_back(measure("fit", fitted.steps, secondsSince(t0), P, onP, fitted.V, U0,
+                                queryThreads(options)));
     t0 = Clock::now();
     relaxed = relaxPair(fitted.V, U0, P.F, P.V, P.topology.isBoundaryVertex, relaxOptions, progress);
     c.stages.push_back(measure("relax", relaxed.iterations3d + relaxed.iterations2d, secondsSince(t0),
-                               P, onP, relaxed.V, relaxed.U));
+                               P, onP, relaxed.V, relaxed.U, queryThreads(options)));
     const bool ok = relaxed.converged && checkPattern(relaxed.U, P.F).valid();
     if (ok || !(fitOptions.freeStrainFraction > 0)) break;
     fitOptions.freeStrainFraction = 0;
@@ -142,8 +150,10 @@ Candidate runCandidate(const Patch& P, const ClosestPointQuery& onP, const Matri
   t0 = Clock::now();
   LayoutResult layout = layoutPattern(fl.V, P.F, options.layout, progress);
   const double layoutSeconds = secondsSince(t0);
-  c.stages.push_back(measure("fl_mesh", fl.iterations, flSeconds, P, onP, fl.V, layout.U));
-  c.stages.push_back(measure("layout", layout.iterations, layoutSeconds, P, onP, fl.V, layout.U));
+  c.stages.push_back(measure("fl_mesh", fl.iterations, flSeconds, P, onP, fl.V, layout.U,
+                             queryThreads(options)));
+  c.stages.push_back(measure("layout", layout.iterations, layoutSeconds, P, onP, fl.V, layout.U,
+                             queryThreads(options)));
   MatrixX3d V0 = fl.V;
   // Angle sums at 2*pi make M0 flattenable, but D0 is only as isometric as the layout got: on
   // near-degenerate input (fuzzing) it can stall far from M0, so FL counts as done only where the
@@ -171,7 +181,8 @@ Candidate runCandidate(const Patch& P, const ClosestPointQuery& onP, const Matri
       for (int v : P.topology.interiorVertices)
         c.angleResidual = std::max(c.angleResidual, std::abs(kTwoPi - theta[v]));
     }
-    c.stages.push_back(measure("fl_finish", r.iterations, secondsSince(t0), P, onP, r.V, r.U));
+    c.stages.push_back(measure("fl_finish", r.iterations, secondsSince(t0), P, onP, r.V, r.U,
+                               queryThreads(options)));
   }
   if (options.method == "fl") {
     if (!c.flConverged) {
@@ -281,20 +292,26 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
   std::unique_ptr<ShapePerturbation> perturbation;
   if (perturb) perturbation = std::make_unique<ShapePerturbation>(P, options.perturb);
 
+  int threads = options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
+  // The candidates run in parallel, each serial but for its closest-point passes, which take
+  // its share of the threads: all of them where it runs alone.
+  ThreadShare share(threads);
+  FitOptions candidateOptions = options;
+  candidateOptions.fit.share = &share;
   std::vector<Candidate> results(count);
   std::vector<std::exception_ptr> errors(count);
   std::atomic<int> next{0};
   auto worker = [&] {
     for (int k = next++; k < count && !stop; k = next++) {
       try {
+        const ThreadShare::Job job(share);
         const MatrixX3d startV = perturbation ? perturbation->copy(k) : P.V;
-        results[k] = runCandidate(P, onP, startV, options, progress.forCandidate(k, count));
+        results[k] = runCandidate(P, onP, startV, candidateOptions, progress.forCandidate(k, count));
       } catch (...) {
         errors[k] = std::current_exception();
       }
     }
   };
-  int threads = options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
   threads = std::max(1, std::min(threads, count));
   if (threads == 1) {
     worker();
@@ -365,11 +382,12 @@ void tightenFit(const Patch& P, const ClosestPointQuery& onP, const FitOptions& 
                 FitResult& r) {
   ConstrainedFitOptions o = options.constrainedFit;
   o.maxStrain = options.maxStrain;
+  o.threads = options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
   // It needs a start strictly inside its limit (a relaxation margin set below its own leaves none).
   if (o.stages <= 0 || !(r.stages.back().maxStrain < (1 - o.margin) * o.maxStrain)) return;
   const auto t0 = Clock::now();
   const ConstrainedFitResult c = fitWithinStrain(P, onP, r.V, r.U, o, progress.forCandidate(0, 1));
-  const StageReport s = measure("constrained_fit", c.iterations, secondsSince(t0), P, onP, c.V, c.U);
+  const StageReport s = measure("constrained_fit", c.iterations, secondsSince(t0), P, onP, c.V, c.U, o.threads);
   if (!(s.error < r.stages.back().error && s.maxStrain <= options.maxStrain &&
         checkPattern(c.U, P.F).valid()))
     return;

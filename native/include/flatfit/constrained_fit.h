@@ -73,6 +73,7 @@ struct ConstrainedFitOptions {
   double shapeWeight = 1;           // mu of the area term
   double foldWeight = 1;            // nu of the fold barrier
   double contactWeight = 1;         // kappa of D's boundary contact barrier (boundary_contact.h)
+  int threads = 1;                  // threads for the closest-point queries
 };
 
 struct ConstrainedFitResult {

@@ -34,6 +34,7 @@
 namespace flatfit {
 
 class ClosestPointQuery;
+class ThreadShare;
 
 struct IsometricFitOptions {
   double fitWeight = 0.01;        // w1 (Eq. 4), per unit time step squared
@@ -49,8 +50,9 @@ struct IsometricFitOptions {
   double boundaryInverseMass = 0.01;  // 1 / mass of boundary vertices in the projection (interior 1)
   int stallWindow = 15;           // steps over which E must improve ...
   double stallTolerance = 2e-3;   // ... by at least this fraction, or the fit stops
-  int threads = 1;                // threads for the closest-point queries (the pipeline
-                                  // parallelises over candidates instead)
+  int threads = 1;                // threads for the closest-point queries, unless `share` is set
+  const ThreadShare* share = nullptr;  // the pipeline's: its candidates run in parallel and
+                                       // each takes its current share (thread_share.h)
 };
 
 struct IsometricFitResult {
