@@ -285,23 +285,31 @@ SpringRelaxResult relaxSprings(PatternMesh& m, const SpringRelaxOptions& o, cons
       double lowest = 1, highest = 1;  // squared length ratios
       for (int v = b; v < e; ++v) {
         if (m.fixed[v]) continue;
-        Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+        // Scalars, not Eigen 3-vectors: the compiler keeps them in registers (the vector sum
+        // lived on the stack), with the same operations in the same order.
+        double ax = 0, ay = 0, az = 0;
         int count = 0;
-        const Eigen::Vector3d x = X[v];
+        const double x0 = X[v][0], x1 = X[v][1], x2 = X[v][2];
         for (int k = nb.start[v]; k < nb.start[v + 1]; ++k) {
           const int w = nb.neighbour[k];
-          const Eigen::Vector3d d = X[w] - x;
-          const double len2 = d.squaredNorm(), ratio2 = len2 * invRest2[k];
+          const double d0 = X[w][0] - x0, d1 = X[w][1] - x1, d2 = X[w][2] - x2;
+          const double len2 = d0 * d0 + d1 * d1 + d2 * d2, ratio2 = len2 * invRest2[k];
           lowest = std::min(lowest, ratio2);
           highest = std::max(highest, ratio2);
           if (ratio2 >= lo2 && ratio2 <= hi2) continue;  // within the band: not pulled
           const double len = std::sqrt(len2);
           if (len == 0) continue;
           const double goal = (ratio2 < lo2 ? 1 - t : 1 + t) * nb.rest[k];
-          acc += (m.fixed[w] ? 1.0 : 0.5) * (len - goal) / len * d;
+          const double pull = (m.fixed[w] ? 1.0 : 0.5) * (len - goal) / len;
+          ax += pull * d0, ay += pull * d1, az += pull * d2;
           ++count;
         }
-        next[v] = count ? Eigen::Vector3d(x + o.overRelaxation * acc / count) : x;
+        if (count) {
+          const double c = count, omega = o.overRelaxation;
+          next[v] = Eigen::Vector3d(x0 + omega * ax / c, x1 + omega * ay / c, x2 + omega * az / c);
+        } else {
+          next[v] = X[v];
+        }
       }
       chunkMax[id] = std::max(std::sqrt(highest) - 1, 1 - std::sqrt(lowest));
     });
