@@ -1,5 +1,6 @@
 #include "flatfit/pipeline.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <chrono>
@@ -44,6 +45,11 @@ StageReport measure(const char* name, int iterations, double seconds, const Patc
   for (int b : P.topology.boundaryLoop) s.boundaryGap = std::max(s.boundaryGap, (V.row(b) - P.V.row(b)).norm());
   s.boundaryGap /= P.diagonal();
   return s;
+}
+
+// The run's threads: options.threads, or all cores for 0.
+int runThreads(const FitOptions& options) {
+  return options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
 
 // Threads of a candidate's closest-point passes: its share of the run's (thread_share.h).
@@ -292,7 +298,7 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
   std::unique_ptr<ShapePerturbation> perturbation;
   if (perturb) perturbation = std::make_unique<ShapePerturbation>(P, options.perturb);
 
-  int threads = options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
+  int threads = runThreads(options);
   // The candidates run in parallel, each serial but for its closest-point passes, which take
   // its share of the threads: all of them where it runs alone.
   ThreadShare share(threads);
@@ -382,7 +388,7 @@ void tightenFit(const Patch& P, const ClosestPointQuery& onP, const FitOptions& 
                 FitResult& r) {
   ConstrainedFitOptions o = options.constrainedFit;
   o.maxStrain = options.maxStrain;
-  o.threads = options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
+  o.threads = runThreads(options);
   // It needs a start strictly inside its limit (a relaxation margin set below its own leaves none).
   if (o.stages <= 0 || !(r.stages.back().maxStrain < (1 - o.margin) * o.maxStrain)) return;
   const auto t0 = Clock::now();
