@@ -176,8 +176,8 @@ namespace {
 // thousands of faces' boxes near the closest point while their planes stay outside it; on a
 // cluster of nearly coplanar faces the slab is thin and tells that for all of them at once.
 struct Cluster {
-  Vector3d lo, hi;  // box of the faces' vertices
-  Vector3d center;  // of the box
+  Vector3d lo, hi;                     // box of the faces' vertices
+  Vector3d center;                     // of the box
   Vector3d normal = Vector3d::Zero();  // unit, or zero where the faces' normals cancel
   double slabLo = 0, slabHi = 0;       // n . (x - center) over the vertices x
   double radius = 0;                   // half the box's diagonal
@@ -189,7 +189,8 @@ constexpr int kClusterSize = 16;
 // Splits the faces (by their centroids, at the median along the longest axis of the centroids'
 // box) until each part has at most kClusterSize of them; returns the parts as clusters and
 // writes their faces, part after part, to `order`.
-std::vector<Cluster> buildClusters(const MatrixX3d& V, const MatrixX3i& F, std::vector<int>& order) {
+std::vector<Cluster> buildClusters(const MatrixX3d& V, const MatrixX3i& F,
+                                   std::vector<int>& order) {
   const int n = static_cast<int>(F.rows());
   MatrixX3d centroid(n, 3);
   for (int f = 0; f < n; ++f)
@@ -238,7 +239,8 @@ std::vector<Cluster> buildClusters(const MatrixX3d& V, const MatrixX3i& F, std::
       c.slabLo = std::numeric_limits<double>::infinity(), c.slabHi = -c.slabLo;
       for (int i = begin; i < end; ++i)
         for (int k = 0; k < 3; ++k) {
-          const double h = c.normal.dot(V.row(F(order[static_cast<size_t>(i)], k)).transpose() - c.center);
+          const double h =
+              c.normal.dot(V.row(F(order[static_cast<size_t>(i)], k)).transpose() - c.center);
           c.slabLo = std::min(c.slabLo, h), c.slabHi = std::max(c.slabHi, h);
         }
     }

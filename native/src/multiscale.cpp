@@ -346,9 +346,9 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       other.name = "coarse_other";
       // Where the winner is a candidate's FL mesh, that candidate's fit and relaxation are
       // unused too (the sofa cover x4 at 5 %: 2.1 s of 5.2 s were missing from the stages).
-      other.iterations =
-          coarseFits - 1 - static_cast<int>(coarseFit.stages.size() > relaxedFit.stages.size()) +
-          static_cast<int>(relaxedFit.flMeshWon);
+      other.iterations = coarseFits - 1 -
+                         static_cast<int>(coarseFit.stages.size() > relaxedFit.stages.size()) +
+                         static_cast<int>(relaxedFit.flMeshWon);
       other.seconds = coarseSeconds;
       failedStarts.name = "failed_starts";
       failedStarts.iterations = static_cast<int>(attempt);

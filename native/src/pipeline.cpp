@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <atomic>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <exception>
 #include <mutex>
 #include <sstream>
@@ -49,7 +49,8 @@ StageReport measure(const char* name, int iterations, double seconds, const Patc
 
 // The run's threads: options.threads, or all cores for 0.
 int runThreads(const FitOptions& options) {
-  return options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  return options.threads > 0 ? options.threads
+                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
 
 // Threads of a candidate's closest-point passes: its share of the run's (thread_share.h).
@@ -114,11 +115,12 @@ void fitAndRelax(const Patch& P, const ClosestPointQuery& onP, const MatrixX3d& 
     auto t0 = Clock::now();
     const IsometricFitResult fitted = fitIsometric(P, onP, V0, U0, fitOptions, progress);
     c.stages.push_back(measure("fit", fitted.steps, secondsSince(t0), P, onP, fitted.V, U0,
-                                queryThreads(options)));
+                               queryThreads(options)));
     t0 = Clock::now();
     relaxed = relaxPair(fitted.V, U0, P.F, P.V, P.topology.isBoundaryVertex, relaxOptions, progress);
-    c.stages.push_back(measure("relax", relaxed.iterations3d + relaxed.iterations2d, secondsSince(t0),
-                               P, onP, relaxed.V, relaxed.U, queryThreads(options)));
+    c.stages.push_back(measure("relax", relaxed.iterations3d + relaxed.iterations2d,
+                               secondsSince(t0), P, onP, relaxed.V, relaxed.U,
+                               queryThreads(options)));
     const bool ok = relaxed.converged && checkPattern(relaxed.U, P.F).valid();
     if (ok || !(fitOptions.freeStrainFraction > 0)) break;
     fitOptions.freeStrainFraction = 0;
@@ -156,8 +158,8 @@ Candidate runCandidate(const Patch& P, const ClosestPointQuery& onP, const Matri
   t0 = Clock::now();
   LayoutResult layout = layoutPattern(fl.V, P.F, options.layout, progress);
   const double layoutSeconds = secondsSince(t0);
-  c.stages.push_back(measure("fl_mesh", fl.iterations, flSeconds, P, onP, fl.V, layout.U,
-                             queryThreads(options)));
+  c.stages.push_back(
+      measure("fl_mesh", fl.iterations, flSeconds, P, onP, fl.V, layout.U, queryThreads(options)));
   c.stages.push_back(measure("layout", layout.iterations, layoutSeconds, P, onP, fl.V, layout.U,
                              queryThreads(options)));
   MatrixX3d V0 = fl.V;
@@ -312,7 +314,8 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
       try {
         const ThreadShare::Job job(share);
         const MatrixX3d startV = perturbation ? perturbation->copy(k) : P.V;
-        results[k] = runCandidate(P, onP, startV, candidateOptions, progress.forCandidate(k, count));
+        results[k] =
+            runCandidate(P, onP, startV, candidateOptions, progress.forCandidate(k, count));
       } catch (...) {
         errors[k] = std::current_exception();
       }
@@ -393,7 +396,8 @@ void tightenFit(const Patch& P, const ClosestPointQuery& onP, const FitOptions& 
   if (o.stages <= 0 || !(r.stages.back().maxStrain < (1 - o.margin) * o.maxStrain)) return;
   const auto t0 = Clock::now();
   const ConstrainedFitResult c = fitWithinStrain(P, onP, r.V, r.U, o, progress.forCandidate(0, 1));
-  const StageReport s = measure("constrained_fit", c.iterations, secondsSince(t0), P, onP, c.V, c.U, o.threads);
+  const StageReport s =
+      measure("constrained_fit", c.iterations, secondsSince(t0), P, onP, c.V, c.U, o.threads);
   if (!(s.error < r.stages.back().error && s.maxStrain <= options.maxStrain &&
         checkPattern(c.U, P.F).valid()))
     return;
