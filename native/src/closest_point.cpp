@@ -184,7 +184,7 @@ struct Cluster {
   int begin = 0, end = 0;              // range in clusterFaces
 };
 
-constexpr int kClusterSize = 16;
+constexpr int kClusterSize = 12;
 
 // Splits the faces (by their centroids, at the median along the longest axis of the centroids'
 // box) until each part has at most kClusterSize of them; returns the parts as clusters and

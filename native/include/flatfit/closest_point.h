@@ -5,7 +5,7 @@
 // (Sec. 2.1, Eq. 4) and the local fit of the refinement (Sec. 3.1, Eq. 8). Build it once per P and
 // share it: queries are const and safe to run from any number of threads at the same time.
 //
-// How it works: P's faces are grouped into clusters of up to 16 nearby ones (median splits of
+// How it works: P's faces are grouped into clusters of up to 12 nearby ones (median splits of
 // their centroids), and Embree's BVH over the clusters' boxes (rounded outward to float) only
 // proposes candidate clusters (rtcPointQuery with a user callback). The callback rejects a
 // cluster by its box or by its slab (the range of its vertices along its mean normal), then
@@ -23,13 +23,13 @@
 // 1e-9 of the diagonal; the pad is tested by queries 1e-7 of the diagonal off the surface).
 // Cost: build O(F log F) time (Embree, multi-threaded), O(V + F) memory; a query visits
 // O(log F) BVH nodes and a few clusters. Measured on the 114k-face shirt (2 shared cores): build
-// ~35 ms, ~2.2 us CPU per query. queryAll scales with the number of threads.
+// ~45 ms, ~2.3 us CPU per query. queryAll scales with the number of threads.
 // Far from a curved P a query meets many more candidates: the coarse fit of the hemisphere
 // subdivided to 256k faces at 1 % queries from 0.19 (12 % of the diagonal) inside the cap, where
 // the search sphere meets ~1500 faces' boxes, nearly tangent to it. A hint (the point's previous
 // answer) starts the search at its distance (that whole fit 33.8 -> 24.6 s), a test of each
 // face's plane skips most faces before the exact distance (16.1 -> 11.7 s), and the slabs skip
-// whole clusters (13.5 -> 7.9 s), each time with the same result.
+// whole clusters (12.4 -> 7.8 s), each time with the same result.
 #pragma once
 
 #include <Eigen/Core>
