@@ -7,7 +7,6 @@
 #include <cmath>
 #include <memory>
 #include <sstream>
-#include <thread>
 #include <utility>
 #include <vector>
 
@@ -108,7 +107,7 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   const Progress progress(callback);
   const auto start = Clock::now();
   const double diag = P.diagonal();
-  const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
+  const int threads = runThreads(options);
   FitResult result;
 
   std::unique_ptr<ClosestPointQuery> ownQuery;

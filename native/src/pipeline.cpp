@@ -47,12 +47,6 @@ StageReport measure(const char* name, int iterations, double seconds, const Patc
   return s;
 }
 
-// The run's threads: options.threads, or all cores for 0.
-int runThreads(const FitOptions& options) {
-  return options.threads > 0 ? options.threads
-                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-}
-
 // Threads of a candidate's closest-point passes: its share of the run's (thread_share.h).
 int queryThreads(const FitOptions& options) {
   return options.fit.share ? options.fit.share->threads() : std::max(1, options.fit.threads);
@@ -404,6 +398,11 @@ void tightenFit(const Patch& P, const ClosestPointQuery& onP, const FitOptions& 
   r.stages.push_back(s);
   r.V = c.V;
   r.U = c.U;
+}
+
+int runThreads(const FitOptions& options) {
+  return options.threads > 0 ? options.threads
+                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
 
 }  // namespace flatfit

@@ -125,4 +125,7 @@ FitResult fit(const Patch& P, const FitOptions& options = {}, const ProgressCall
 void tightenFit(const Patch& P, const ClosestPointQuery& onP, const FitOptions& options, const Progress& progress,
                 FitResult& result);
 
+// The threads a fit with these options runs on: options.threads, or all cores where it is 0.
+int runThreads(const FitOptions& options);
+
 }  // namespace flatfit
