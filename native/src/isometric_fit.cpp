@@ -7,7 +7,6 @@
 #include "flatfit/closest_point.h"
 #include "flatfit/fast_projection.h"
 #include "flatfit/metrics.h"
-#include "flatfit/thread_share.h"
 
 namespace flatfit {
 
@@ -34,8 +33,7 @@ IsometricFitResult fitIsometric(const Patch& P, const ClosestPointQuery& onP, co
   MatrixX3d velocity = MatrixX3d::Zero(nv, 3);
   MatrixX3d force(nv, 3);
 
-  auto threads = [&] { return opt.share ? opt.share->threads() : opt.threads; };
-  std::vector<ClosestPoint> cp = onP.queryAll(X, threads());
+  std::vector<ClosestPoint> cp = onP.queryAll(X, opt.queryThreads());
   r.initialError = r.error = areaWeightedMeanDistance(X, P.F, cp) / diag;
   r.maxStrain = maxEdgeStrain(X, edges, rest);
   r.V = X;
@@ -69,7 +67,7 @@ IsometricFitResult fitIsometric(const Patch& P, const ClosestPointQuery& onP, co
     X = std::move(next);
     r.steps = step;
 
-    cp = onP.queryAll(X, threads(), cp);
+    cp = onP.queryAll(X, opt.queryThreads(), cp);
     const double E = areaWeightedMeanDistance(X, P.F, cp) / diag;
     r.errorHistory.push_back(E);
     if (outcome.converged && E < r.error) {

@@ -47,11 +47,6 @@ StageReport measure(const char* name, int iterations, double seconds, const Patc
   return s;
 }
 
-// Threads of a candidate's closest-point passes: its share of the run's (thread_share.h).
-int queryThreads(const FitOptions& options) {
-  return options.fit.share ? options.fit.share->threads() : std::max(1, options.fit.threads);
-}
-
 // Guard rail: no NaN or Inf leaves fit() (finite.h names the field).
 FitResult requireFinite(FitResult r) {
   const std::string bad = firstNonFinite(r);
@@ -109,12 +104,12 @@ void fitAndRelax(const Patch& P, const ClosestPointQuery& onP, const MatrixX3d& 
     auto t0 = Clock::now();
     const IsometricFitResult fitted = fitIsometric(P, onP, V0, U0, fitOptions, progress);
     c.stages.push_back(measure("fit", fitted.steps, secondsSince(t0), P, onP, fitted.V, U0,
-                               queryThreads(options)));
+                               options.fit.queryThreads()));
     t0 = Clock::now();
     relaxed = relaxPair(fitted.V, U0, P.F, P.V, P.topology.isBoundaryVertex, relaxOptions, progress);
     c.stages.push_back(measure("relax", relaxed.iterations3d + relaxed.iterations2d,
                                secondsSince(t0), P, onP, relaxed.V, relaxed.U,
-                               queryThreads(options)));
+                               options.fit.queryThreads()));
     const bool ok = relaxed.converged && checkPattern(relaxed.U, P.F).valid();
     if (ok || !(fitOptions.freeStrainFraction > 0)) break;
     fitOptions.freeStrainFraction = 0;
@@ -153,9 +148,9 @@ Candidate runCandidate(const Patch& P, const ClosestPointQuery& onP, const Matri
   LayoutResult layout = layoutPattern(fl.V, P.F, options.layout, progress);
   const double layoutSeconds = secondsSince(t0);
   c.stages.push_back(
-      measure("fl_mesh", fl.iterations, flSeconds, P, onP, fl.V, layout.U, queryThreads(options)));
+      measure("fl_mesh", fl.iterations, flSeconds, P, onP, fl.V, layout.U, options.fit.queryThreads()));
   c.stages.push_back(measure("layout", layout.iterations, layoutSeconds, P, onP, fl.V, layout.U,
-                             queryThreads(options)));
+                             options.fit.queryThreads()));
   MatrixX3d V0 = fl.V;
   // Angle sums at 2*pi make M0 flattenable, but D0 is only as isometric as the layout got: on
   // near-degenerate input (fuzzing) it can stall far from M0, so FL counts as done only where the
@@ -184,7 +179,7 @@ Candidate runCandidate(const Patch& P, const ClosestPointQuery& onP, const Matri
         c.angleResidual = std::max(c.angleResidual, std::abs(kTwoPi - theta[v]));
     }
     c.stages.push_back(measure("fl_finish", r.iterations, secondsSince(t0), P, onP, r.V, r.U,
-                               queryThreads(options)));
+                               options.fit.queryThreads()));
   }
   if (options.method == "fl") {
     if (!c.flConverged) {

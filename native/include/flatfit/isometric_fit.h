@@ -30,11 +30,11 @@
 
 #include "flatfit/mesh.h"
 #include "flatfit/progress.h"
+#include "flatfit/thread_share.h"
 
 namespace flatfit {
 
 class ClosestPointQuery;
-class ThreadShare;
 
 struct IsometricFitOptions {
   double fitWeight = 0.01;        // w1 (Eq. 4), per unit time step squared
@@ -53,6 +53,8 @@ struct IsometricFitOptions {
   int threads = 1;                // threads for the closest-point queries, unless `share` is set
   const ThreadShare* share = nullptr;  // the pipeline's: its candidates run in parallel and
                                        // each takes its current share (thread_share.h)
+  // Threads for a closest-point pass now: the share where one is set, else `threads`.
+  int queryThreads() const { return share ? share->threads() : threads; }
 };
 
 struct IsometricFitResult {
