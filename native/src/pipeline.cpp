@@ -147,8 +147,8 @@ Candidate runCandidate(const Patch& P, const ClosestPointQuery& onP, const Matri
   t0 = Clock::now();
   LayoutResult layout = layoutPattern(fl.V, P.F, options.layout, progress);
   const double layoutSeconds = secondsSince(t0);
-  c.stages.push_back(
-      measure("fl_mesh", fl.iterations, flSeconds, P, onP, fl.V, layout.U, options.fit.queryThreads()));
+  c.stages.push_back(measure("fl_mesh", fl.iterations, flSeconds, P, onP, fl.V, layout.U,
+                             options.fit.queryThreads()));
   c.stages.push_back(measure("layout", layout.iterations, layoutSeconds, P, onP, fl.V, layout.U,
                              options.fit.queryThreads()));
   MatrixX3d V0 = fl.V;
