@@ -191,6 +191,12 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   direct.method = "direct";
   if (mo.coarsePerturbations >= 0)
     direct.perturbations = options.maxStrain < mo.coarsePerturbationsBelow ? mo.coarsePerturbations : 0;
+  // With perturbed candidates, one whose fit relaxes short of the limit is not fitted again with
+  // every edge held in the band. In the dense sweep at 1 % such refits ran on 6 of the 25
+  // patches (51 fits, 60 % of the jumpsuit front x3's fitting time) and none won: without them
+  // all 25 results are bitwise the same, the bunny back x2 13.3 -> 10.5 s, the sofa cover x4
+  // 13.8 -> 11.6 s. With one candidate (5 %) the refit is its only second chance, and kept.
+  if (direct.perturbations > 0) direct.refitHeld = false;
   direct.relax.margin = std::max(direct.relax.margin, kCoarseRelaxMargin);
   direct.constrainedFit.margin = std::max(direct.constrainedFit.margin, kCoarseConstrainedMargin);
   FitOptions relaxedOnly = direct;

@@ -111,7 +111,7 @@ void fitAndRelax(const Patch& P, const ClosestPointQuery& onP, const MatrixX3d& 
                                secondsSince(t0), P, onP, relaxed.V, relaxed.U,
                                options.fit.queryThreads()));
     const bool ok = relaxed.converged && checkPattern(relaxed.U, P.F).valid();
-    if (ok || !(fitOptions.freeStrainFraction > 0)) break;
+    if (ok || !options.refitHeld || !(fitOptions.freeStrainFraction > 0)) break;
     fitOptions.freeStrainFraction = 0;
   }
   requireValidPattern(relaxed.U, P.F, "relaxation");

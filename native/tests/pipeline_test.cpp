@@ -132,6 +132,29 @@ TEST(Pipeline, WhereEveryFitMissesTheLimitTheFlMeshIsTheResult) {
   EXPECT_LT(tightened.stages.back().error, 0.8 * r.stages.back().error);
 }
 
+// A fit with free edges whose relaxation misses the limit is fitted again with every edge held
+// in the band, unless refitHeld is off (the multiscale coarse fit with perturbed candidates).
+TEST(Pipeline, RefitHeldRunsASecondFitOnlyWhenAsked) {
+  const Patch P = test::loadSample("animal_spot_side.obj");
+  FitOptions o;
+  o.maxStrain = 0.01;
+  o.perturbations = 0;
+  o.relax.maxIterations = 0;  // every relaxation misses the limit
+  o.constrainedFit.stages = 0;
+  const auto fitsStarted = [&](const FitOptions& options) {
+    int starts = 0;
+    const FitResult r = fit(P, options, [&](const ProgressInfo& info) {
+      starts += info.stage == "fit" && info.fraction == 1.0 / options.fit.maxSteps;
+      return true;
+    });
+    EXPECT_TRUE(r.flMeshWon);
+    return starts;
+  };
+  EXPECT_EQ(fitsStarted(o), 2);
+  o.refitHeld = false;
+  EXPECT_EQ(fitsStarted(o), 1);
+}
+
 TEST(Pipeline, AMissedLimitOffersTheClosestValidResult) {
   // As above, with FL processing stopped after one step (not flattenable): the fit fails, and
   // the candidate with the smallest max strain comes with the error, valid in every other

@@ -53,6 +53,9 @@ struct FitOptions {
   LayoutOptions layout;           // planar layout of the FL mesh
   IsometricFitOptions fit;        // isometric fitting (fit.strainTolerance: the 10 % of Sec. 2.1)
   PairRelaxOptions relax;         // relaxation; its maxStrain is set from `maxStrain`
+  // Where a fit with free edges (fit.freeStrainFraction > 0) relaxes short of the limit, the
+  // candidate fits again with every edge held in the band (pipeline.cpp: fitAndRelax).
+  bool refitHeld = true;
   // The winner's strain-constrained fitting (constrained_fit.h; stages = 0: none); its maxStrain
   // is set from `maxStrain`.
   ConstrainedFitOptions constrainedFit;
