@@ -141,34 +141,69 @@ struct FastProjection::Impl {
   }
 
   // lambda = A_SS^-1 C_S over the active edges S (column[e] >= 0, numbered in the order of
-  // `elimination`), zero elsewhere. S changes from one iteration to the next, so its system's
-  // (cheap) symbolic analysis is redone each time; the ordering is not.
+  // `elimination`), zero elsewhere. A_SS is assembled column by column (upper triangle, rows
+  // ascending) straight from each edge's pairs. S changes in most iterations (measured: 63 % on
+  // the bunny back's coarse fit), so its (cheap) symbolic analysis is redone then, and reused
+  // where S is the one of the last call; the ordering is never redone.
   Eigen::VectorXd solveActive(const Eigen::MatrixX3d& g, const Eigen::VectorXd& C,
                               const std::vector<int>& column, int na) {
     const int ne = static_cast<int>(edges.rows());
     Eigen::VectorXd lambda = Eigen::VectorXd::Zero(ne);
     if (na == 0) return lambda;
-    std::vector<Eigen::Triplet<double>> t;
     Eigen::VectorXd CS(na);
-    for (int e = 0; e < ne; ++e)
-      if (column[e] >= 0) {
-        t.emplace_back(column[e], column[e], diagonal(g, e));
-        CS[column[e]] = C[e];
+    activeOuter.assign(1, 0);
+    activeInner.clear();
+    activeValues.clear();
+    std::vector<std::pair<int, double>> entries;
+    for (int e : elimination) {
+      const int c = column[e];
+      if (c < 0) continue;
+      CS[c] = C[e];
+      entries.clear();
+      for (int k = pairStart[e]; k < pairStart[e + 1]; ++k) {
+        const Pair& p = pairs[pairOf[k]];
+        const int r = column[p.e == e ? p.f : p.e];
+        if (r >= 0 && r < c) entries.emplace_back(r, p.sign * g.row(p.e).dot(g.row(p.f)));
       }
-    for (const Pair& p : pairs) {
-      const int a = column[p.e], b = column[p.f];
-      if (a >= 0 && b >= 0)
-        t.emplace_back(std::min(a, b), std::max(a, b), p.sign * g.row(p.e).dot(g.row(p.f)));
+      std::sort(entries.begin(), entries.end());
+      for (const auto& [r, v] : entries) activeInner.push_back(r), activeValues.push_back(v);
+      activeInner.push_back(c);
+      activeValues.push_back(diagonal(g, e));
+      activeOuter.push_back(static_cast<int>(activeInner.size()));
     }
-    Eigen::SparseMatrix<double> AS(na, na);
-    AS.setFromTriplets(t.begin(), t.end());
-    const Solver s(AS);
-    if (s.info() != Eigen::Success)
+    const Eigen::Map<const Eigen::SparseMatrix<double>> AS(na, na, static_cast<int>(activeValues.size()),
+                                                           activeOuter.data(), activeInner.data(),
+                                                           activeValues.data());
+    if (column != activeColumn) {
+      activeSolver.analyzePattern(AS);
+      activeColumn = column;
+    }
+    activeSolver.factorize(AS);
+    if (activeSolver.info() != Eigen::Success)
       throw std::runtime_error("fast projection: the constraint system is singular (degenerate mesh)");
-    const Eigen::VectorXd lambdaS = s.solve(CS);
+    const Eigen::VectorXd lambdaS = activeSolver.solve(CS);
     for (int e = 0; e < ne; ++e)
       if (column[e] >= 0) lambda[e] = lambdaS[column[e]];
     return lambda;
+  }
+  // Per edge, its pairs (indices into `pairs`): pairOf[pairStart[e] .. pairStart[e + 1]).
+  std::vector<int> pairStart, pairOf;
+  // The active system's storage and the last active set, whose analysis `activeSolver` holds.
+  std::vector<int> activeOuter, activeInner, activeColumn;
+  std::vector<double> activeValues;
+  Solver activeSolver;
+
+  void buildPairIndex() {
+    const int ne = static_cast<int>(edges.rows());
+    pairStart.assign(ne + 1, 0);
+    for (const Pair& p : pairs) ++pairStart[p.e + 1], ++pairStart[p.f + 1];
+    for (int e = 0; e < ne; ++e) pairStart[e + 1] += pairStart[e];
+    pairOf.resize(pairStart[ne]);
+    std::vector<int> fill(pairStart.begin(), pairStart.end() - 1);
+    for (int k = 0; k < static_cast<int>(pairs.size()); ++k) {
+      pairOf[fill[pairs[k].e]++] = k;
+      pairOf[fill[pairs[k].f]++] = k;
+    }
   }
 };
 
@@ -188,6 +223,7 @@ FastProjection::FastProjection(int numVertices, MatrixX2i edges, Eigen::VectorXd
   impl_->inverseMass = std::move(inverseMass);
   impl_->buildPairs();
   impl_->buildOrder();
+  impl_->buildPairIndex();
 }
 
 FastProjection::~FastProjection() = default;

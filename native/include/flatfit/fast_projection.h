@@ -27,7 +27,8 @@
 // The edges are put once in a fill-reducing (AMD) order of the whole system. All edges: the
 // sparsity pattern of G M^-1 G^T (edges that share a vertex) never changes; it is analysed once
 // and only re-factorised per iteration. Active set: the (smaller) system is numbered in the
-// order the whole one induces (no ordering of its own) and symbolically analysed per iteration. Both are assembled straight from the edge pairs. Cost
+// order the whole one induces (no ordering of its own) and symbolically analysed where it differs
+// from the last iteration's. Both are assembled straight from the edge pairs. Cost
 // per iteration: one sparse LDL^T of at most #E by #E with ~11 non-zeros per row.
 #pragma once
 
