@@ -30,21 +30,29 @@ double secondsSince(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-// Measures a stage's output state with the shared metric definitions.
-StageReport measure(const char* name, int iterations, double seconds, const Patch& P,
-                    const ClosestPointQuery& onP, const MatrixX3d& V, const MatrixX2d& U,
-                    int threads) {
+// A stage's report on its output state (V, U), whose E / diagonal is `error`; strains and the
+// boundary gap with the shared metric definitions.
+StageReport measured(const char* name, int iterations, double seconds, const Patch& P,
+                     double error, const MatrixX3d& V, const MatrixX2d& U) {
   StageReport s;
   s.name = name;
   s.iterations = iterations;
   s.seconds = seconds;
-  s.error = areaWeightedMeanDistance(V, P.F, onP.queryAll(V, threads)) / P.diagonal();
+  s.error = error;
   const Eigen::VectorXd strain = edgeStrains(V, U, P.topology.edges);
   s.maxStrain = strain.maxCoeff();
   s.meanStrain = strain.mean();
   for (int b : P.topology.boundaryLoop) s.boundaryGap = std::max(s.boundaryGap, (V.row(b) - P.V.row(b)).norm());
   s.boundaryGap /= P.diagonal();
   return s;
+}
+
+// The same, with E measured: one closest-point query per vertex of V.
+StageReport measure(const char* name, int iterations, double seconds, const Patch& P,
+                    const ClosestPointQuery& onP, const MatrixX3d& V, const MatrixX2d& U,
+                    int threads) {
+  const double error = areaWeightedMeanDistance(V, P.F, onP.queryAll(V, threads)) / P.diagonal();
+  return measured(name, iterations, seconds, P, error, V, U);
 }
 
 // Guard rail: no NaN or Inf leaves fit() (finite.h names the field).
@@ -103,8 +111,8 @@ void fitAndRelax(const Patch& P, const ClosestPointQuery& onP, const MatrixX3d& 
   for (;;) {
     auto t0 = Clock::now();
     const IsometricFitResult fitted = fitIsometric(P, onP, V0, U0, fitOptions, progress);
-    c.stages.push_back(measure("fit", fitted.steps, secondsSince(t0), P, onP, fitted.V, U0,
-                               options.fit.queryThreads()));
+    // The fit measured E of the state it returns, from the same exact closest points.
+    c.stages.push_back(measured("fit", fitted.steps, secondsSince(t0), P, fitted.error, fitted.V, U0));
     t0 = Clock::now();
     relaxed = relaxPair(fitted.V, U0, P.F, P.V, P.topology.isBoundaryVertex, relaxOptions, progress);
     c.stages.push_back(measure("relax", relaxed.iterations3d + relaxed.iterations2d,
@@ -147,10 +155,13 @@ Candidate runCandidate(const Patch& P, const ClosestPointQuery& onP, const Matri
   t0 = Clock::now();
   LayoutResult layout = layoutPattern(fl.V, P.F, options.layout, progress);
   const double layoutSeconds = secondsSince(t0);
+  // Both stages end in the pair (M0, D0): measured once.
   c.stages.push_back(measure("fl_mesh", fl.iterations, flSeconds, P, onP, fl.V, layout.U,
                              options.fit.queryThreads()));
-  c.stages.push_back(measure("layout", layout.iterations, layoutSeconds, P, onP, fl.V, layout.U,
-                             options.fit.queryThreads()));
+  c.stages.push_back(c.stages.back());
+  c.stages.back().name = "layout";
+  c.stages.back().iterations = layout.iterations;
+  c.stages.back().seconds = layoutSeconds;
   MatrixX3d V0 = fl.V;
   // Angle sums at 2*pi make M0 flattenable, but D0 is only as isometric as the layout got: on
   // near-degenerate input (fuzzing) it can stall far from M0, so FL counts as done only where the
