@@ -76,6 +76,26 @@ int main(int argc, char** argv) {
   const double qn = run(int(hw));
   std::printf("speed-up with %u hardware threads: %.2fx\n", hw, qn / q1);
 
+  // Hinted: each point's previous closest face, the point having moved by up to 1e-4 of the
+  // diagonal since (the fits query the same vertices again after small moves).
+  MatrixX3d moved = P;
+  for (int i = 0; i < count; ++i) moved.row(i) += 1e-4 * diag * Eigen::RowVector3d(u(rng), u(rng), u(rng));
+  const auto hints = q.queryAll(P, 1);
+  double hinted = 1e30;
+  for (int rep = 0; rep < 3; ++rep) {
+    const std::clock_t c0 = std::clock();
+    const auto r = q.queryAll(moved, 1, hints);
+    hinted = std::min(hinted, double(std::clock() - c0) / CLOCKS_PER_SEC);
+  }
+  double plain = 1e30;
+  for (int rep = 0; rep < 3; ++rep) {
+    const std::clock_t c0 = std::clock();
+    const auto r = q.queryAll(moved, 1);
+    plain = std::min(plain, double(std::clock() - c0) / CLOCKS_PER_SEC);
+  }
+  std::printf("after moves of 1e-4 diagonal, 1 thread: %.2f us per query hinted, %.2f us without\n",
+              1e6 * hinted / count, 1e6 * plain / count);
+
   // Mean distance as a sanity figure (should be ~0.5 % of the diagonal or less).
   const auto r = q.queryAll(P);
   double mean = 0;
