@@ -12,12 +12,6 @@
 namespace flatfit {
 namespace {
 
-// Directed half-edge key (from, to) packed into 64 bits.
-inline std::uint64_t key(int a, int b) {
-  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) << 32) |
-         static_cast<std::uint32_t>(b);
-}
-
 std::string listIndices(const std::vector<int>& idx, std::size_t shown = 8) {
   std::ostringstream s;
   for (std::size_t i = 0; i < idx.size() && i < shown; ++i) s << (i ? ", " : "") << idx[i];
@@ -190,17 +184,16 @@ MeshCheck checkPatch(const MatrixX3d& V, const MatrixX3i& F) {
 
   // Duplicate faces (same vertex set).
   {
-    std::vector<std::pair<std::array<int, 3>, int>> sorted(nf);
+    std::vector<std::array<int, 4>> sorted(nf);  // (sorted vertices, face)
     for (int f = 0; f < nf; ++f) {
-      std::array<int, 3> t{F(f, 0), F(f, 1), F(f, 2)};
-      std::sort(t.begin(), t.end());
-      sorted[f] = {t, f};
+      sorted[f] = {F(f, 0), F(f, 1), F(f, 2), f};
+      std::sort(sorted[f].begin(), sorted[f].begin() + 3);
     }
-    std::sort(sorted.begin(), sorted.end());
+    sortByFirstVertex(sorted, nv);
     for (int i = 1; i < nf; ++i)
-      if (sorted[i].first == sorted[i - 1].first) {
-        badFaces.push_back(sorted[i - 1].second);
-        badFaces.push_back(sorted[i].second);
+      if (std::equal(sorted[i].begin(), sorted[i].begin() + 3, sorted[i - 1].begin())) {
+        badFaces.push_back(sorted[i - 1][3]);
+        badFaces.push_back(sorted[i][3]);
       }
     if (!badFaces.empty()) {
       std::sort(badFaces.begin(), badFaces.end());
@@ -215,13 +208,16 @@ MeshCheck checkPatch(const MatrixX3d& V, const MatrixX3i& F) {
   // Edges: non-manifold (3+ faces) and orientation (a directed half-edge used twice). The
   // half-edges h = 3 f + k (corner k to corner k + 1 of face f) sorted by undirected edge, then
   // by h: each edge is one run, its faces in increasing order.
-  std::vector<std::pair<std::uint64_t, int>> half(3 * static_cast<std::size_t>(nf));
+  std::vector<std::array<int, 3>> half(3 * static_cast<std::size_t>(nf));  // (min, max, h)
   for (int f = 0; f < nf; ++f)
     for (int k = 0; k < 3; ++k) {
       const int a = F(f, k), b = F(f, (k + 1) % 3);
-      half[3 * f + k] = {key(std::min(a, b), std::max(a, b)), 3 * f + k};
+      half[3 * f + k] = {std::min(a, b), std::max(a, b), 3 * f + k};
     }
-  std::sort(half.begin(), half.end());
+  sortByFirstVertex(half, nv);
+  const auto sameEdge = [&](std::size_t i, std::size_t j) {
+    return half[i][0] == half[j][0] && half[i][1] == half[j][1];
+  };
   const auto from = [&](int h) { return F(h / 3, h % 3); };
   const auto to = [&](int h) { return F(h / 3, (h % 3 + 1) % 3); };
   std::vector<int> opposite(3 * static_cast<std::size_t>(nf), -1);  // twin half-edge, -1 on the boundary
@@ -229,21 +225,21 @@ MeshCheck checkPatch(const MatrixX3d& V, const MatrixX3i& F) {
   std::vector<int> orientFaces, orientVerts, nmVerts, nmFaces;
   for (std::size_t i = 0; i < half.size();) {
     std::size_t j = i + 1;
-    while (j < half.size() && half[j].first == half[i].first) ++j;
+    while (j < half.size() && sameEdge(i, j)) ++j;
     ++numEdges;
     if (j - i > 2) {
-      nmVerts.push_back(static_cast<int>(half[i].first >> 32));
-      nmVerts.push_back(static_cast<int>(half[i].first & 0xffffffffu));
-      for (std::size_t s = i; s < j; ++s) nmFaces.push_back(half[s].second / 3);
+      nmVerts.push_back(half[i][0]);
+      nmVerts.push_back(half[i][1]);
+      for (std::size_t s = i; s < j; ++s) nmFaces.push_back(half[s][2] / 3);
     }
     // A half-edge repeated in the same direction: paired with the first face that has it.
     for (std::size_t t = i + 1; t < j; ++t)
       for (std::size_t s = i; s < t; ++s) {
-        const int hs = half[s].second, ht = half[t].second;
+        const int hs = half[s][2], ht = half[t][2];
         if (from(hs) != from(ht)) continue;
         const bool firstOfDirection = [&] {
           for (std::size_t r = i; r < s; ++r)
-            if (from(half[r].second) == from(hs)) return false;
+            if (from(half[r][2]) == from(hs)) return false;
           return true;
         }();
         if (!firstOfDirection) continue;
@@ -253,8 +249,8 @@ MeshCheck checkPatch(const MatrixX3d& V, const MatrixX3i& F) {
         orientVerts.push_back(to(ht));
       }
     if (j - i == 2) {
-      opposite[half[i].second] = half[i + 1].second;
-      opposite[half[i + 1].second] = half[i].second;
+      opposite[half[i][2]] = half[i + 1][2];
+      opposite[half[i + 1][2]] = half[i][2];
     }
     i = j;
   }
@@ -328,23 +324,23 @@ MeshCheck checkPatch(const MatrixX3d& V, const MatrixX3i& F) {
   DisjointSets sets(nf);
   for (int h = 0; h < 3 * nf; ++h)
     if (opposite[h] > h) sets.unite(h / 3, opposite[h] / 3);
-  {
+  int components = 0;
+  for (int f = 0; f < nf; ++f) components += sets.find(f) == f;
+  if (components > 1) {
     std::unordered_map<int, int> sizes;
     for (int f = 0; f < nf; ++f) ++sizes[sets.find(f)];
-    if (sizes.size() > 1) {
-      int largest = std::max_element(sizes.begin(), sizes.end(), [](auto& a, auto& b) {
-                      return a.second < b.second;
-                    })->first;
-      for (int f = 0; f < nf; ++f)
-        if (sets.find(f) != largest) badFaces.push_back(f);
-      return fail(MeshProblem::SeveralComponents,
-                  "The mesh has " + std::to_string(sizes.size()) +
-                      " separate parts; flatfit works on one connected patch. " +
-                      std::to_string(badFaces.size()) +
-                      " faces lie outside the largest part: separate them (Mesh > Separate > By "
-                      "Loose Parts) and fit each part on its own.",
-                  {}, badFaces);
-    }
+    int largest = std::max_element(sizes.begin(), sizes.end(), [](auto& a, auto& b) {
+                    return a.second < b.second;
+                  })->first;
+    for (int f = 0; f < nf; ++f)
+      if (sets.find(f) != largest) badFaces.push_back(f);
+    return fail(MeshProblem::SeveralComponents,
+                "The mesh has " + std::to_string(sizes.size()) +
+                    " separate parts; flatfit works on one connected patch. " +
+                    std::to_string(badFaces.size()) +
+                    " faces lie outside the largest part: separate them (Mesh > Separate > By "
+                    "Loose Parts) and fit each part on its own.",
+                {}, badFaces);
   }
 
   // Boundary loops.
