@@ -151,9 +151,11 @@ struct FastProjection::Impl {
     Eigen::VectorXd lambda = Eigen::VectorXd::Zero(ne);
     if (na == 0) return lambda;
     Eigen::VectorXd CS(na);
-    activeOuter.assign(1, 0);
-    activeInner.clear();
-    activeValues.clear();
+    Eigen::VectorXi room(na);  // per column: the edge's pairs and its diagonal
+    for (int e = 0; e < ne; ++e)
+      if (column[e] >= 0) room[column[e]] = pairStart[e + 1] - pairStart[e] + 1;
+    Eigen::SparseMatrix<double> AS(na, na);
+    AS.reserve(room);
     std::vector<std::pair<int, double>> entries;
     for (int e : elimination) {
       const int c = column[e];
@@ -166,14 +168,10 @@ struct FastProjection::Impl {
         if (r >= 0 && r < c) entries.emplace_back(r, p.sign * g.row(p.e).dot(g.row(p.f)));
       }
       std::sort(entries.begin(), entries.end());
-      for (const auto& [r, v] : entries) activeInner.push_back(r), activeValues.push_back(v);
-      activeInner.push_back(c);
-      activeValues.push_back(diagonal(g, e));
-      activeOuter.push_back(static_cast<int>(activeInner.size()));
+      for (const auto& [r, v] : entries) AS.insert(r, c) = v;
+      AS.insert(c, c) = diagonal(g, e);
     }
-    const Eigen::Map<const Eigen::SparseMatrix<double>> AS(na, na, static_cast<int>(activeValues.size()),
-                                                           activeOuter.data(), activeInner.data(),
-                                                           activeValues.data());
+    AS.makeCompressed();
     if (column != activeColumn) {
       activeSolver.analyzePattern(AS);
       activeColumn = column;
@@ -188,9 +186,8 @@ struct FastProjection::Impl {
   }
   // Per edge, its pairs (indices into `pairs`): pairOf[pairStart[e] .. pairStart[e + 1]).
   std::vector<int> pairStart, pairOf;
-  // The active system's storage and the last active set, whose analysis `activeSolver` holds.
-  std::vector<int> activeOuter, activeInner, activeColumn;
-  std::vector<double> activeValues;
+  // The last active set, whose analysis `activeSolver` holds.
+  std::vector<int> activeColumn;
   Solver activeSolver;
 
   void buildPairIndex() {
