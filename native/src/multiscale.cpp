@@ -374,9 +374,12 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
       result.flConverged = coarseFit.flConverged;
 
       m = coarseMesh(coarseFit);
+      RefinementOptions levelOptions = ro;
       for (int j = 1; j <= levels && outcome.failure.empty(); ++j) {
         t0 = Clock::now();
-        const RefinementLevelResult level = refineLevel(m, onP, j, ro, progress, mo.splitBoundary ? &P : nullptr);
+        const RefinementLevelResult level =
+            refineLevel(m, onP, j, levelOptions, progress, mo.splitBoundary ? &P : nullptr);
+        if (mo.stopFittingWhenUndone && level.roundsKept == 0) levelOptions.rounds = 0;
         m.source.resize(m.V.rows(), -1);
         report("level_" + std::to_string(j), level.relaxIterations, t0, &m);
         if (!level.converged) {

@@ -458,6 +458,7 @@ RefinementLevelResult refineLevel(PatternMesh& m, const ClosestPointQuery& onP, 
     }
     // Undone whole: the next round would repeat this one exactly.
     if (m.V == saved) break;
+    ++r.roundsKept;
   }
   r.maxStrain = patternMeshMaxStrain(m);
   r.converged = r.maxStrain <= limit;

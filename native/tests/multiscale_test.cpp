@@ -302,6 +302,37 @@ TEST(Multiscale, GarmentSubdividedAtOneAndFivePercent) {
   }
 }
 
+// At 1 % the bunny back's levels undo their fit rounds: once one does, the finer levels only
+// split and relax (MultiscaleOptions::stopFittingWhenUndone), with the same result and fewer
+// Jacobi iterations than when they fit and are undone again (measured: 625, 0, 0 against 625,
+// 500, 250).
+TEST(Multiscale, LevelsAfterAnUndoneFitRoundOnlySplitAndRelax) {
+  const Patch P = subdivided("cap_bunny_back.obj", 1);  // 27.6k faces
+  FitOptions o = multiscaleOptions(0.01);
+  const FitResult skipping = fit(P, o);
+  o.multiscale.stopFittingWhenUndone = false;
+  const FitResult fitting = fit(P, o);
+  EXPECT_EQ(skipping.V, fitting.V);
+  EXPECT_EQ(skipping.U, fitting.U);
+  EXPECT_EQ(skipping.F, fitting.F);
+  auto levelIterations = [](const FitResult& r) {
+    std::vector<int> it;
+    for (const StageReport& s : r.stages)
+      if (s.name.rfind("level_", 0) == 0) it.push_back(s.iterations);
+    return it;
+  };
+  const std::vector<int> a = levelIterations(skipping), b = levelIterations(fitting);
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_GE(a.size(), 2u);
+  EXPECT_EQ(a.front(), b.front());  // the first level fits in both
+  int fewer = 0;
+  for (std::size_t j = 0; j < a.size(); ++j) {
+    EXPECT_LE(a[j], b[j]);
+    fewer += a[j] < b[j];
+  }
+  EXPECT_GT(fewer, 0);
+}
+
 // With `fewer` boundary retries the fit of P fails, saying `why`; with `enough` it keeps every
 // promise.
 void expectRetriesRescue(const Patch& P, double limit, int fewer, const std::string& why, int enough) {

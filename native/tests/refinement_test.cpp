@@ -89,3 +89,31 @@ TEST(Refinement, OptionsOffBeyondTheirLevels) {
   EXPECT_EQ(r.remesh.smoothed + r.remesh.splits + r.remesh.collapses + r.remesh.flips, 0);
   EXPECT_EQ(r.inflation.iterations, 0);
 }
+
+// roundsKept counts the fit rounds the safeguard did not undo whole; with no rounds a level
+// only splits and relaxes, and reports none kept.
+TEST(Refinement, RoundsKeptAreCountedAndNoRoundsOnlySplitAndRelax) {
+  const test::TriMesh dense = test::grid(48, 48);
+  MatrixX3d PV = dense.V;
+  for (int v = 0; v < PV.rows(); ++v) PV(v, 2) = height(PV(v, 0), PV(v, 1));
+  const ClosestPointQuery onP(PV, dense.F);
+  RefinementOptions o;
+  o.relax.maxStrain = 0.05;
+  o.threads = 1;
+  PatternMesh fitted = coarse(6);
+  const PatternMesh before = fitted;
+  const RefinementLevelResult r = refineLevel(fitted, onP, 1, o);
+  EXPECT_EQ(r.roundsKept, o.rounds);  // 5 % leaves the fit room on this gentle saddle
+  expectLevelPromises(before, fitted, r, 0.05);
+
+  o.rounds = 0;
+  PatternMesh split = coarse(6);
+  const RefinementLevelResult s = refineLevel(split, onP, 1, o);
+  EXPECT_EQ(s.roundsKept, 0);
+  expectLevelPromises(before, split, s, 0.05);
+  PatternMesh expected = splitPatternMesh(coarse(6));
+  relaxSprings(expected, o.relax);
+  EXPECT_EQ(split.V, expected.V);
+  EXPECT_EQ(split.U, expected.U);
+  EXPECT_EQ(split.F, expected.F);
+}

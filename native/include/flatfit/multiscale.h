@@ -60,6 +60,12 @@ struct MultiscaleOptions {
   BoundaryCoarseningOptions boundary;  // segmentLength 0 = coarse mean edge length
   CvdOptions cvd;                      // sites is set by the driver
   RefinementOptions refinement;        // relax.maxStrain is set from FitOptions::maxStrain
+  // Once a level's safeguard undoes its first fit round whole (refineLevel: roundsKept 0), the
+  // finer levels of that start only split and relax. In the dense sweep (25 patches x 1 % and
+  // 5 %) no start that got through its levels kept a round after such a level; at 1 % the finer
+  // levels' undone rounds were most of their time (the sofa cover x4's level 4: 475 Jacobi
+  // iterations, the split's relaxation 125 of them).
+  bool stopFittingWhenUndone = true;
   GapFillingOptions gaps;
   int finalRelaxIterations = 2000;     // spring relaxation after gap filling
   // Its stall window (SpringRelaxOptions::stallIterations). The levels' 25 stopped it too early:

@@ -146,6 +146,7 @@ struct RefinementLevelResult {
   int vertices = 0, faces = 0;
   int relaxIterations = 0;   // over all rounds
   int revertedVertices = 0;  // moved back by the safeguard
+  int roundsKept = 0;        // fit rounds not undone whole by the safeguard
   double meanDistance = 0;   // mean |v - c| over vertices before the last fit round
   double maxStrain = 0;      // after the level
   bool converged = false;    // max strain <= limit
