@@ -201,6 +201,7 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   direct.constrainedFit.margin = std::max(direct.constrainedFit.margin, kCoarseConstrainedMargin);
   FitOptions relaxedOnly = direct;
   relaxedOnly.constrainedFit.stages = 0;
+  relaxedOnly.tightenAhead = &direct;  // the constrained coarse fit below, where a core is free
   SpringRelaxOptions fr = ro.relax;
   fr.maxIterations = mo.finalRelaxIterations;
   fr.threads = threads;
@@ -277,29 +278,38 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
         c.source[v] = cvd.pVertex[levels == 0 ? v : Ps.inputIndex[v]];
       return c;
     };
+    // The coarse boundary with more vertices where gap filling on this coarse fit fans gaps far
+    // past the limit (see "Foretold fans" below); empty where it does not.
+    auto foretoldSites = [&](const FitResult& coarseFit) {
+      const PatternMesh c = coarseMesh(coarseFit);
+      const GapFillingResult foretold = fillBoundaryGaps(c, c.source, P, mo.gaps);
+      if (foretold.fannedChords.empty() ||
+          !(rigidStrain(foretold.mesh) > mo.foretoldFanStrain * options.maxStrain))
+        return std::vector<int>();
+      return moreSites(foretold.fannedChords);
+    };
     const std::size_t stagesBefore = result.stages.size();
     const auto coarseStart = Clock::now();
-    const FitResult relaxedFit = fit(Ps, relaxedOnly, callback, &onP);
+    FitOptions coarseOptions = relaxedOnly;
+    if (foretell && levels > 0)  // a coarse fit stopped here is not tightened ahead either
+      coarseOptions.tightenAheadIf = [&](const FitResult& r) { return foretoldSites(r).empty(); };
+    const FitResult relaxedFit = fit(Ps, coarseOptions, callback, &onP);
     double coarseSeconds = secondsSince(coarseStart);  // every fit of Ps (all candidates)
     int coarseFits = static_cast<int>(std::max<std::size_t>(1, relaxedFit.candidates.size()));
     // Foretold fans (see above), from the relaxed coarse fit: a round stopped here is spared the
     // constrained fit, which fans the same gaps (the body back x3 at 1 %: the same 2 chords, the
     // largest rigid strain 15.90 % against 15.94 %).
     if (foretell && levels > 0) {
-      const PatternMesh c = coarseMesh(relaxedFit);
-      const GapFillingResult foretold = fillBoundaryGaps(c, c.source, P, mo.gaps);
-      if (!foretold.fannedChords.empty() &&
-          rigidStrain(foretold.mesh) > mo.foretoldFanStrain * options.maxStrain)
-        outcome.retrySites = moreSites(foretold.fannedChords);
+      outcome.retrySites = foretoldSites(relaxedFit);
       if (!outcome.retrySites.empty()) {
         outcome.foretold = true;
         return outcome;
       }
     }
     PatternMesh m;
-    FitResult tightFit = relaxedFit;
+    FitResult tightFit = relaxedFit.tightened ? *relaxedFit.tightened : relaxedFit;
     t0 = Clock::now();
-    tightenFit(Ps, onP, direct, progress, tightFit);
+    if (!relaxedFit.tightened) tightenFit(Ps, onP, direct, progress, tightFit);
     coarseSeconds += secondsSince(t0);
     ++coarseFits;
     std::vector<const FitResult*> starts;  // the constrained coarse fit where it improved E, then the relaxed one

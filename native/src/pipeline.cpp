@@ -282,13 +282,14 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
   // asks to stop every candidate stops at its next report.
   std::mutex mutex;
   std::atomic<bool> stop{false};
-  const Progress progress([&](const ProgressInfo& info) {
+  const auto serialised = [&](const ProgressInfo& info) {
     if (stop) return false;
     if (!callback) return true;
     std::lock_guard<std::mutex> lock(mutex);
     if (!callback(info)) stop = true;
     return !stop.load();
-  });
+  };
+  const Progress progress(serialised);
 
   const auto start = Clock::now();
   std::unique_ptr<ClosestPointQuery> ownQuery;
@@ -308,6 +309,48 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
   candidateOptions.fit.share = &share;
   std::vector<Candidate> results(count);
   std::vector<std::exception_ptr> errors(count);
+  // The best result among the candidates marked in `done`: each one's fitted result within the
+  // limit, and its FL mesh where that is a valid result (ties: the fitted one, then the lowest
+  // index).
+  struct Choice {
+    int k = -1;
+    bool isFl = false;
+    double error = 0;
+  };
+  auto choose = [&](const std::vector<char>& done) {
+    Choice best;
+    auto consider = [&](int k, double error, bool isFl) {
+      if (best.k < 0 || error < best.error) best = {k, isFl, error};
+    };
+    for (int k = 0; k < count; ++k) {
+      if (!done[k] || errors[k]) continue;
+      const Candidate& c = results[k];
+      if (!c.fitFailed && c.overLimit.empty()) consider(k, c.stages.back().error, false);
+      if (c.hasFl) consider(k, c.stages[c.flStages - 1].error, true);
+    }
+    return best;
+  };
+  // Tightening ahead: the winner's constrained fitting runs after every candidate, so the first
+  // worker left without a candidate runs it on the best one finished so far (where
+  // tightenAheadIf accepts it), on a core that would wait otherwise; where that one wins, the
+  // result is the same, bitwise. Where the last candidate to finish wins instead, the run ahead
+  // is cancelled at its next progress report.
+  const FitOptions* aheadOptions = options.tightenAhead ? options.tightenAhead : &options;
+  if (!direct || aheadOptions->constrainedFit.stages <= 0) aheadOptions = nullptr;
+  std::mutex doneMutex;  // guards done, picked
+  std::vector<char> done(count, 0);
+  Choice picked;  // the candidate tightened ahead
+  std::atomic<bool> aheadTaken{false}, aheadCancelled{false};
+  const Progress aheadProgress(
+      [&](const ProgressInfo& info) { return !aheadCancelled && serialised(info); });
+  Choice aheadChoice;  // set where the run ahead completed
+  FitResult ahead;     // its V, U and stages
+  // Under doneMutex: whether every candidate is done and c is not the winner.
+  auto beaten = [&](const Choice& c) {
+    if (std::count(done.begin(), done.end(), 1) < count) return false;
+    const Choice winner = choose(done);
+    return winner.k != c.k || winner.isFl != c.isFl;
+  };
   std::atomic<int> next{0};
   auto worker = [&] {
     for (int k = next++; k < count && !stop; k = next++) {
@@ -319,7 +362,36 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
       } catch (...) {
         errors[k] = std::current_exception();
       }
+      const std::lock_guard<std::mutex> lock(doneMutex);
+      done[k] = 1;
+      if (picked.k >= 0 && beaten(picked)) aheadCancelled = true;
     }
+    if (!aheadOptions || stop || aheadTaken.exchange(true)) return;
+    Choice c;
+    {
+      const std::lock_guard<std::mutex> lock(doneMutex);
+      c = choose(done);
+    }
+    if (c.k < 0) return;
+    const Candidate& w = results[c.k];
+    FitResult s;
+    s.V = c.isFl ? w.flV : w.V;
+    s.U = c.isFl ? w.flU : w.U;
+    s.stages.assign(w.stages.begin(), w.stages.begin() + (c.isFl ? w.flStages : w.stages.size()));
+    if (options.tightenAheadIf && !options.tightenAheadIf(s)) return;
+    {
+      const std::lock_guard<std::mutex> lock(doneMutex);
+      if (beaten(c)) return;
+      picked = c;
+    }
+    try {
+      const ThreadShare::Job job(share);
+      tightenFit(P, onP, *aheadOptions, aheadProgress, s);
+    } catch (...) {
+      return;  // cancelled, or run again after the candidates (where it throws to the caller)
+    }
+    aheadChoice = c;
+    ahead = std::move(s);
   };
   threads = std::max(1, std::min(threads, count));
   if (threads == 1) {
@@ -331,20 +403,12 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
   }
   if (stop) throw Cancelled();
 
-  // Pick the result with the smallest E: each candidate's fitted result within the limit, and
-  // its FL mesh where that is a valid result (ties: the fitted one, then the lowest index).
+  // Pick the result with the smallest E (choose, above) and report every candidate.
   FitResult r;
   r.F = P.F;
   r.candidates.resize(count);
-  int best = -1;
-  bool bestIsFl = false;
-  double bestError = 0;
-  const auto consider = [&](int k, double error, bool isFl) {
-    if (best >= 0 && !(error < bestError)) return;
-    best = k;
-    bestIsFl = isFl;
-    bestError = error;
-  };
+  const Choice winner = choose(std::vector<char>(count, 1));
+  const int best = winner.k;
   for (int k = 0; k < count; ++k) {
     CandidateReport& cr = r.candidates[k];
     cr.index = k;
@@ -361,9 +425,7 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
       cr.maxStrain = c.stages.back().maxStrain;
       cr.failure = c.overLimit;
       cr.ok = c.overLimit.empty();
-      if (cr.ok) consider(k, cr.error, false);
     }
-    if (c.hasFl) consider(k, cr.flError, true);
   }
   if (best < 0) {
     std::string why = r.candidates[0].failure;
@@ -381,8 +443,23 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
     throw FitError(why, std::make_shared<const FitResult>(
                             requireFinite(winnerResult(r, results[closest], closest, false, start))));
   }
-  FitResult result = winnerResult(r, results[best], best, bestIsFl, start);
-  if (direct) tightenFit(P, onP, options, progress, result);
+  FitResult result = winnerResult(r, results[best], best, winner.isFl, start);
+  const bool aheadWon = aheadChoice.k == best && aheadChoice.isFl == winner.isFl;
+  if (options.tightenAhead && aheadWon) {
+    auto tightened = std::make_shared<FitResult>(result);
+    tightened->V = std::move(ahead.V);
+    tightened->U = std::move(ahead.U);
+    tightened->stages = std::move(ahead.stages);
+    result.tightened = std::move(tightened);
+  } else if (direct && !options.tightenAhead) {
+    if (aheadWon) {
+      result.V = std::move(ahead.V);
+      result.U = std::move(ahead.U);
+      result.stages = std::move(ahead.stages);
+    } else {
+      tightenFit(P, onP, options, progress, result);
+    }
+  }
   result.seconds = secondsSince(start);
   return requireFinite(std::move(result));
 }

@@ -71,6 +71,40 @@ TEST(Pipeline, TightenFitOnARelaxedFitIsTheFullFit) {
   EXPECT_NE(r.V, relaxedV);
 }
 
+// FitOptions::tightenAhead: a worker without a candidate tightens the best one finished so far;
+// where that one wins, FitResult::tightened is what the caller's tightenFit would give, and the
+// result itself stays the relaxed fit. With one thread the last candidate is done by then, so it
+// always wins.
+TEST(Pipeline, TighteningAheadIsTheCallersTightenFit) {
+  const Patch P = test::loadSample("animal_spot_side.obj");
+  const ClosestPointQuery onP(P.V, P.F);
+  FitOptions o;
+  o.perturbations = 2;
+  FitOptions relaxedOnly = o;
+  relaxedOnly.constrainedFit.stages = 0;
+  const FitResult relaxed = fit(P, relaxedOnly);
+  EXPECT_FALSE(relaxed.tightened);
+  FitResult expected = relaxed;
+  tightenFit(P, onP, o, Progress(), expected);
+  ASSERT_EQ(expected.stages.back().name, "constrained_fit");
+  relaxedOnly.tightenAhead = &o;
+  for (int threads : {1, 2}) {
+    SCOPED_TRACE(threads);
+    relaxedOnly.threads = threads;
+    const FitResult r = fit(P, relaxedOnly);
+    EXPECT_EQ(r.V, relaxed.V);
+    EXPECT_EQ(r.U, relaxed.U);
+    EXPECT_EQ(r.stages.size(), relaxed.stages.size());
+    if (threads == 1) ASSERT_TRUE(r.tightened);
+    if (!r.tightened) continue;
+    EXPECT_EQ(r.tightened->V, expected.V);
+    EXPECT_EQ(r.tightened->U, expected.U);
+    ASSERT_EQ(r.tightened->stages.size(), expected.stages.size());
+    EXPECT_EQ(r.tightened->stages.back().error, expected.stages.back().error);
+    EXPECT_EQ(r.tightened->bestCandidate, expected.bestCandidate);
+  }
+}
+
 TEST(Pipeline, PerturbationNeverLosesAndIsDeterministicAcrossThreadCounts) {
   const Patch P = test::loadSample("animal_spot_side.obj");
   FitOptions o;

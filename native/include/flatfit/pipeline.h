@@ -24,6 +24,7 @@
 // Cancelled. The caller's data is never modified.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -33,12 +34,14 @@
 #include "flatfit/isometric_fit.h"
 #include "flatfit/layout.h"
 #include "flatfit/mesh.h"
+#include "flatfit/multiscale.h"
 #include "flatfit/perturb.h"
 #include "flatfit/progress.h"
-#include "flatfit/multiscale.h"
 #include "flatfit/relax.h"
 
 namespace flatfit {
+
+struct FitResult;
 
 struct FitOptions {
   std::string method = "auto";  // "fl", "direct", "multiscale" (Sec. 3, multiscale.h) or "auto"
@@ -59,6 +62,15 @@ struct FitOptions {
   // The winner's strain-constrained fitting (constrained_fit.h; stages = 0: none); its maxStrain
   // is set from `maxStrain`.
   ConstrainedFitOptions constrainedFit;
+  // Method direct: the options of a tightenFit the caller runs on the result (the multiscale
+  // driver, which fits with constrainedFit.stages = 0 and keeps both states). A worker left
+  // without a candidate while others run tightens the best one finished so far with them; where
+  // that one wins, FitResult::tightened holds what tightenFit(P, target, *tightenAhead, ...) on
+  // the result gives, bitwise. (fit() does the same for its own constrained fitting.)
+  const FitOptions* tightenAhead = nullptr;
+  // Where set, a candidate is tightened ahead only where this accepts its result (V, U, stages);
+  // the multiscale driver declines coarse fits whose gap filling foretells a retry.
+  std::function<bool(const FitResult&)> tightenAheadIf;
   int perturbations = 10;         // N*: perturbed copies besides P itself (0 = P only)
   PerturbOptions perturb;         // anchors, magnitude, seed of the perturbation
   int threads = 0;                // worker threads over candidates (0 = hardware concurrency)
@@ -98,6 +110,9 @@ struct FitResult {
   double angleResidual = 0;         // final max |2 pi - theta| of the FL stage (rad)
   bool flConverged = false;         // FL stage met its tolerance
   double seconds = 0;               // total wall time
+  // With FitOptions::tightenAhead, where the candidate tightened ahead won: this result after
+  // that tightenFit; null otherwise.
+  std::shared_ptr<const FitResult> tightened;
 };
 
 // A fit that cannot keep its promises. Where the only promise broken is the strain limit (every
