@@ -206,6 +206,7 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   fr.maxIterations = mo.finalRelaxIterations;
   fr.threads = threads;
   fr.stallIterations = mo.finalStallIterations;
+  fr.stallIterationsWithinLimit = mo.finalStallIterationsWithinLimit;
   const std::size_t stagesAfterBoundary = result.stages.size();
 
   // A round's outcome. `foretold`: stopped before its levels, its coarse fit fans gaps off their

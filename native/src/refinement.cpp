@@ -326,6 +326,7 @@ SpringRelaxResult relaxSprings(PatternMesh& m, const SpringRelaxOptions& o, cons
     return r;
   }
   double best = std::numeric_limits<double>::infinity(), checkpoint = best;
+  int lastCheck = -std::max(o.stallIterations, 0);
   for (int it = 0;; ++it) {
     if (it % 16 == 0) progress.report("relax_springs", static_cast<double>(it) / std::max(o.maxIterations, 1));
     r.maxStrain = step();  // of X = the iterate after `it` steps
@@ -334,9 +335,13 @@ SpringRelaxResult relaxSprings(PatternMesh& m, const SpringRelaxOptions& o, cons
     r.converged = r.maxStrain <= target;
     if (r.converged || it == o.maxIterations) break;
     best = std::min(best, r.maxStrain);
-    if (o.stallIterations > 0 && it % o.stallIterations == 0) {
+    const int window = o.stallIterationsWithinLimit > 0 && best <= o.maxStrain
+                           ? o.stallIterationsWithinLimit
+                           : o.stallIterations;
+    if (window > 0 && it >= lastCheck + window) {
       if (it > 0 && !(best < checkpoint - 0.05 * (checkpoint - target))) break;  // stalled
       checkpoint = best;
+      lastCheck = it;
     }
     X.swap(next);
   }
@@ -350,7 +355,9 @@ SpringRelaxResult relaxOrRepair(PatternMesh& m, const SpringRelaxOptions& relax,
                                 SplitRepairResult* repaired) {
   const MatrixX3d start = m.V;
   SpringRelaxResult rr = relaxSprings(m, relax, progress);
-  if ((rr.converged && rr.maxStrain <= relax.maxStrain) || repair.sweeps <= 0) return rr;
+  // With a window of its own within the limit, a relaxation that stalled there is done too.
+  const bool done = rr.converged || relax.stallIterationsWithinLimit > 0;
+  if ((done && rr.maxStrain <= relax.maxStrain) || repair.sweeps <= 0) return rr;
   m.V = start;
   SplitRepairOptions so = repair;
   so.target = (1 - relax.margin) * relax.maxStrain;

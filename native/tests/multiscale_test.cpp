@@ -189,6 +189,27 @@ TEST(Refinement, SpringRelaxationReachesTheLimitAndKeepsBoundary) {
     if (m.fixed[v]) EXPECT_EQ(m.V.row(v), before.row(v));
 }
 
+TEST(Refinement, SpringRelaxationStallsSoonerWithinTheLimitWhenAsked) {
+  // A target below the band (margin 0.5: 0.5 % against edges pulled only past 0.9 %) is out of
+  // reach: the relaxation stalls. Within the limit, its own window stops it sooner.
+  PatternMesh m = wavyGrid();
+  SpringRelaxOptions o;
+  o.maxStrain = 0.01;
+  o.maxIterations = 2000;
+  o.margin = 0.5;
+  o.stallIterations = 200;
+  PatternMesh a = m, b = m;
+  const SpringRelaxResult ra = relaxSprings(a, o);
+  o.stallIterationsWithinLimit = 10;
+  const SpringRelaxResult rb = relaxSprings(b, o);
+  EXPECT_FALSE(ra.converged);
+  EXPECT_FALSE(rb.converged);
+  EXPECT_GE(ra.iterations, 200);
+  EXPECT_LT(rb.iterations, ra.iterations / 2);  // measured 111 against 400
+  EXPECT_LE(patternMeshMaxStrain(a), 0.01);
+  EXPECT_LE(patternMeshMaxStrain(b), 0.01);
+}
+
 TEST(Refinement, SpringRelaxationGivesUpAtOnceOnARigidEdgePastTheLimit) {
   // As above, with one boundary vertex moved along its edge: the boundary edges next to it are
   // rigid (both ends fixed) and 3 % off, so no relaxation can reach 1 %.

@@ -72,6 +72,10 @@ struct MultiscaleOptions {
   // the skirt panel 3D subdivided twice at 1 % stalled at 1.00055 % after 100 iterations, and
   // with 200 it converges (0.97 %).
   int finalStallIterations = 200;
+  // ... and once it is within the limit, the levels' window: the last relaxation is there to get
+  // the gap filling's triangles within the limit, not to reach the target under it (the
+  // jumpsuit front x3 at 1 % spent 400 iterations, 1.5 s, going from 0.97002 % to 0.96999 %).
+  int finalStallIterationsWithinLimit = 25;
   // Where gap filling had to fan gaps whose chains leave their edges (GapFillingResult::
   // fannedChords; a straight piece of boundary fans exactly) and the result broke the limit or
   // its pattern overlaps, steps 2-5 are redone with the middle vertex (or the notches, below)

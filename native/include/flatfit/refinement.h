@@ -101,6 +101,8 @@ struct SpringRelaxOptions {
   double overRelaxation = 1.8;  // omega: each free vertex moves omega times its mean correction
   int stallIterations = 25;     // stop when the max strain's excess over the target shrank by
                                 // less than 5 % in this many iterations (0 = run to the cap)
+  int stallIterationsWithinLimit = 0;  // the same window while the best max strain so far is
+                                       // within maxStrain (0 = stallIterations)
   int threads = 0;          // 0 = hardware concurrency (meshes under 20k vertices run on one)
 };
 
@@ -114,10 +116,11 @@ struct SpringRelaxResult {
 SpringRelaxResult relaxSprings(PatternMesh& m, const SpringRelaxOptions& options = {},
                                const Progress& progress = {});
 
-// relaxSprings on m; where that does not get m within the limit (or an edge between two fixed
-// vertices is past it) and repair.sweeps > 0, M goes back to where it was, the state is repaired
-// in M and D together (split_repair.h, its target and goal set from `relax`: (1 - margin) and
-// band times the limit) and relaxed again. Used after a level's split and after gap filling.
+// relaxSprings on m; where that does not get m within the limit (below its target, or only
+// within the limit where relax.stallIterationsWithinLimit > 0; nor where an edge between two
+// fixed vertices is past it) and repair.sweeps > 0, M goes back to where it was, the state is
+// repaired in M and D together (split_repair.h, its target and goal set from `relax`: (1 - margin)
+// and band times the limit) and relaxed again. Used after a level's split and after gap filling.
 // The result counts the iterations of both relaxations; `repaired` (if given) gets the repair's.
 SpringRelaxResult relaxOrRepair(PatternMesh& m, const SpringRelaxOptions& relax,
                                 const SplitRepairOptions& repair, const Progress& progress = {},
