@@ -326,7 +326,7 @@ SpringRelaxResult relaxSprings(PatternMesh& m, const SpringRelaxOptions& o, cons
     return r;
   }
   double best = std::numeric_limits<double>::infinity(), checkpoint = best;
-  int lastCheck = -std::max(o.stallIterations, 0);
+  int lastCheck = std::numeric_limits<int>::min() / 2;  // the first iteration is a checkpoint
   for (int it = 0;; ++it) {
     if (it % 16 == 0) progress.report("relax_springs", static_cast<double>(it) / std::max(o.maxIterations, 1));
     r.maxStrain = step();  // of X = the iterate after `it` steps
