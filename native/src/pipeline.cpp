@@ -243,16 +243,21 @@ std::string failureOf(const std::exception_ptr& error) {
   }
 }
 
+// Candidate c's M, D and the stages that produced them (its FL mesh when `isFl`), into r.
+void takeState(const Candidate& c, bool isFl, FitResult& r) {
+  r.V = isFl ? c.flV : c.V;
+  r.U = isFl ? c.flU : c.U;
+  r.stages.assign(c.stages.begin(), c.stages.begin() + (isFl ? c.flStages : c.stages.size()));
+}
+
 // The result of candidate k (its FL mesh when `isFl`), with the run's candidate reports.
-FitResult winnerResult(const FitResult& reports, Candidate& winner, int k, bool isFl,
+
+FitResult winnerResult(const FitResult& reports, const Candidate& winner, int k, bool isFl,
                        Clock::time_point start) {
   FitResult r = reports;
   r.bestCandidate = k;
   r.flMeshWon = isFl;
-  r.V = std::move(isFl ? winner.flV : winner.V);
-  r.U = std::move(isFl ? winner.flU : winner.U);
-  r.stages = std::move(winner.stages);
-  if (isFl) r.stages.resize(winner.flStages);
+  takeState(winner, isFl, r);
   r.angleResidual = winner.angleResidual;
   r.flConverged = winner.flConverged;
   r.seconds = secondsSince(start);
@@ -373,11 +378,8 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
       c = choose(done);
     }
     if (c.k < 0) return;
-    const Candidate& w = results[c.k];
     FitResult s;
-    s.V = c.isFl ? w.flV : w.V;
-    s.U = c.isFl ? w.flU : w.U;
-    s.stages.assign(w.stages.begin(), w.stages.begin() + (c.isFl ? w.flStages : w.stages.size()));
+    takeState(results[c.k], c.isFl, s);
     if (options.tightenAheadIf && !options.tightenAheadIf(s)) return;
     {
       const std::lock_guard<std::mutex> lock(doneMutex);
