@@ -75,8 +75,7 @@ if(FLATFIT_BUILD_TESTS)
   add_executable(flatfit_tests ${FLATFIT_TEST_SOURCES})
   target_link_libraries(flatfit_tests PRIVATE flatfit GTest::gtest_main)
   target_compile_definitions(flatfit_tests PRIVATE
-    FLATFIT_SAMPLES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../shared/samples"
-    FLATFIT_BUNDLED_SAMPLES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/samples"
+    FLATFIT_SAMPLES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/samples"  # tests read nothing outside the repository
     FLATFIT_CLI="$<TARGET_FILE:flatfit_cli>")
   gtest_discover_tests(flatfit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endif()

@@ -10,6 +10,7 @@
 #include <string>
 #include <thread>
 
+#include "bench_samples.h"
 #include "flatfit/closest_point.h"
 #include "flatfit/mesh_io.h"
 
@@ -22,9 +23,8 @@ static double seconds(Clock::time_point a, Clock::time_point b) {
 }
 
 int main(int argc, char** argv) {
-  const std::string path =
-      argc > 1 ? argv[1]
-               : std::string(FLATFIT_SAMPLES_DIR) + "/dense_garment_shirt_front_gf_loop2.obj";
+  if (argc <= 1 && !benchSamplesPresent("closest_point_bench", {"dense_garment_shirt_front_gf_loop2.obj"})) return 0;
+  const std::string path = argc > 1 ? argv[1] : benchSamplesDir() + "/dense_garment_shirt_front_gf_loop2.obj";
   const int count = argc > 2 ? std::stoi(argv[2]) : 200000;
   const flatfit::MeshData mesh = flatfit::readMesh(path);
   std::printf("mesh %s: %d vertices, %d faces\n", path.c_str(), int(mesh.V.rows()),

@@ -5,7 +5,8 @@ least 100,000 faces, fitted with method auto (multiscale) at 1 % and 5 %.
     python3 bench/dense_sweep.py [--samples DIR] [--only NAME ...] [--limits 0.05 0.01]
                                  [--timeout 900] [--keep DIR]
 
-Each sample of DIR (default ../shared/samples; closed_* and dense_* skipped) is split 1-to-4
+Each sample of DIR (default $FLATFIT_BENCH_SAMPLES, else the sample collection beside the
+repository; closed_* and dense_* skipped) is split 1-to-4
 at its edge midpoints (bench/subdivide.py) TIMES times, the fewest that reach 100k faces, so
 the surface and its boundary polygon keep their shape: a staircase boundary stays a staircase.
 Then build/flatfit fit runs on it; per run the table gives the wall time and peak memory of the
@@ -44,12 +45,16 @@ def dense_copy(sample, out_dir):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--samples", default=os.path.join(os.path.dirname(ROOT), "shared", "samples"))
+    ap.add_argument("--samples", default=os.environ.get("FLATFIT_BENCH_SAMPLES")
+                    or os.path.join(os.path.dirname(ROOT), "shared", "samples"))
     ap.add_argument("--only", nargs="*", help="sample names (without .obj) to run")
     ap.add_argument("--limits", nargs="*", type=float, default=[0.05, 0.01])
     ap.add_argument("--timeout", type=float, default=900)
     ap.add_argument("--keep", help="write the dense copies and the results here")
     args = ap.parse_args()
+    if not os.path.isdir(args.samples):
+        print(f"dense_sweep: skipped: {args.samples} is absent (give --samples DIR or set FLATFIT_BENCH_SAMPLES)")
+        return 0
     flatfit = os.path.join(ROOT, "build", "flatfit")
     names = sorted(f for f in os.listdir(args.samples)
                    if f.endswith(".obj") and not f.startswith(("closed_", "dense_")))

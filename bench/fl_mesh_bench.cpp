@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_samples.h"
 #include "flatfit/fl_mesh.h"
 #include "flatfit/layout.h"
 #include "flatfit/mesh_io.h"
@@ -77,7 +78,8 @@ void run(const std::string& path) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::string dir = FLATFIT_SAMPLES_DIR;
+  if (!benchSamplesPresent("fl_mesh_bench")) return 0;
+  const std::string dir = benchSamplesDir();
   std::vector<std::string> paths;
   if (argc > 1 && std::string(argv[1]) == "all") {
     for (const auto& entry : std::filesystem::directory_iterator(dir)) {

@@ -17,6 +17,7 @@
 #include <functional>
 #include <string>
 
+#include "bench_samples.h"
 #include "flatfit/closest_point.h"
 #include "flatfit/mesh.h"
 #include "flatfit/mesh_io.h"
@@ -109,7 +110,7 @@ int main(int argc, char** argv) {
   const char* samples[] = {"garment_tshirt_front_diffavatar.obj", "cap_hemisphere_bff.obj",
                            "body_back_garmentcode.obj"};
   for (const char* name : samples) {
-    const std::string path = std::string(FLATFIT_SAMPLES_DIR) + "/" + name;
+    const std::string path = benchSamplesDir() + "/" + name;
     MeshData d;
     try {
       d = readMesh(path);
@@ -177,7 +178,7 @@ int main(int argc, char** argv) {
   };
   for (const char* name : {"dense_dev_half_cylinder_cgal_x64.obj", "dense_garment_shirt_front_gf_loop2.obj"}) {
     try {
-      const MeshData d = readMesh(std::string(FLATFIT_SAMPLES_DIR) + "/" + name);
+      const MeshData d = readMesh(benchSamplesDir() + "/" + name);
       multiscale((std::string("multiscale fit 5 %: ") + name).c_str(), d.V, d.F);
     } catch (const std::exception& e) {
       std::printf("%s: %s\n", name, e.what());

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_samples.h"
 #include "flatfit/closest_point.h"
 #include "flatfit/mesh_io.h"
 #include "flatfit/metrics.h"
@@ -154,7 +155,8 @@ int main(int argc, char** argv) {
     for (double l : limits) run(path + (sub ? " x" + std::to_string(sub) : ""), d, l);
     return 0;
   }
-  const std::string dir = FLATFIT_SAMPLES_DIR;
+  if (!benchSamplesPresent("multiscale_bench")) return 0;
+  const std::string dir = benchSamplesDir();
   struct Case { std::string file; int sub; };
   const std::vector<Case> cases = {{dir + "/dense_garment_shirt_front_gf_loop2.obj", 0},
                                    {dir + "/dense_dev_half_cylinder_cgal_x64.obj", 0},

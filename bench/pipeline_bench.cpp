@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_samples.h"
 #include "flatfit/mesh_io.h"
 #include "flatfit/pipeline.h"
 
@@ -48,7 +49,8 @@ double endToEnd(const Patch& P, int threads, FitResult* out) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::string dir = FLATFIT_SAMPLES_DIR;
+  if (!benchSamplesPresent("pipeline_bench", {"garment_skirt_panel_3d_gf.obj"})) return 0;
+  const std::string dir = benchSamplesDir();
   std::vector<std::string> samples;
   for (int i = 1; i < argc; ++i) samples.push_back(argv[i]);
   if (samples.empty())

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <string>
 
+#include "bench_samples.h"
 #include "flatfit/mesh.h"
 #include "flatfit/mesh_io.h"
 #include "flatfit/relax.h"
@@ -47,7 +48,8 @@ void run(const char* name, const MatrixX3d& V, const MatrixX2d& U, const MatrixX
 }  // namespace
 
 int main() {
-  const std::string dir = FLATFIT_SAMPLES_DIR;
+  if (!benchSamplesPresent("relax_bench", {"garment_skirt_panel_3d_gf.obj", "dev_skirt_panel_flat_gf.obj"})) return 0;
+  const std::string dir = benchSamplesDir();
   {
     const MeshData m3 = readMesh(dir + "/garment_skirt_panel_3d_gf.obj");
     const MeshData m2 = readMesh(dir + "/dev_skirt_panel_flat_gf.obj");

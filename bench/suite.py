@@ -5,9 +5,9 @@
     python3 bench/suite.py --quick    # two samples at 5 %, 2 perturbations: out/benchmarks_quick.*
 
 Runs the command-line tool (build/flatfit, made by scripts/build.sh) on the bundled samples
-(samples/*.obj, method direct) at the strain limits 1 %, 5 % and 10 %, and, when
-../shared/samples/dense_garment_shirt_front_gf_loop2.obj is present (114k faces), method
-multiscale on it. Baselines measured in the same run, on the same patches:
+(samples/*.obj, method direct) at the strain limits 1 %, 5 % and 10 %, and, when the benchmark
+sample collection ($FLATFIT_BENCH_SAMPLES, default ../shared/samples beside the repository) has
+dense_garment_shirt_front_gf_loop2.obj (114k faces), method multiscale on it. Baselines measured in the same run, on the same patches:
   - the FL-mesh baseline (`flatfit fit --method fl`: zero strain, the shape error it costs);
   - Blender's own unwrap, angle-based and conformal (bench/blender_unwrap.py): the shape is P
     itself (E = 0) and the strain is what the unwrap gives, at the least-squares best scale.
@@ -33,7 +33,9 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BUNDLED = ["garment_tshirt_front_diffavatar.obj", "shoe_boot_toecap_bootie.obj",
            "cap_hemisphere_bff.obj", "dev_half_cylinder_cgal.obj"]
-DENSE = os.path.join(os.path.dirname(ROOT), "shared", "samples", "dense_garment_shirt_front_gf_loop2.obj")
+# The dense sample lives in the benchmark sample collection, outside the repository.
+BENCH_SAMPLES = os.environ.get("FLATFIT_BENCH_SAMPLES") or os.path.join(os.path.dirname(ROOT), "shared", "samples")
+DENSE = os.path.join(BENCH_SAMPLES, "dense_garment_shirt_front_gf_loop2.obj")
 LIMITS = [0.01, 0.05, 0.10]
 
 
@@ -261,6 +263,8 @@ def main():
         cases.append(("blender", patch, None))
         cases.append(("fl", patch, None))
         cases += [("direct", patch, s) for s in limits]
+    if not args.quick and not args.no_dense and not os.path.exists(DENSE):
+        print(f"suite: the dense sample is skipped: {DENSE} is absent (set FLATFIT_BENCH_SAMPLES)")
     if not args.quick and not args.no_dense and os.path.exists(DENSE):
         cases.append(("blender", DENSE, None))
         cases.append(("fl", DENSE, None))

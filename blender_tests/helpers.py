@@ -10,8 +10,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO_ROOT = os.path.dirname(HERE)
 ADDON_PARENT = os.path.join(REPO_ROOT, "addon")
 ADDON_DIR = os.path.join(ADDON_PARENT, "flatfit")
-SAMPLE_DIRS = [os.path.join(REPO_ROOT, "samples"),
-               os.path.normpath(os.path.join(REPO_ROOT, "..", "shared", "samples"))]
+SAMPLES_DIR = os.path.join(REPO_ROOT, "samples")  # tests read nothing outside the repository
 ADDON_NAME = "flatfit"
 
 
@@ -21,12 +20,11 @@ def add_addon_to_path():
 
 
 def sample_path(name):
-    """Path of sample `name` in the bundled samples/ or ../shared/samples, or None."""
-    for d in SAMPLE_DIRS:
-        p = os.path.join(d, name)
-        if os.path.isfile(p):
-            return p
-    return None
+    """Path of sample `name` in the repository's samples/ folder (FileNotFoundError if absent)."""
+    p = os.path.join(SAMPLES_DIR, name)
+    if not os.path.isfile(p):
+        raise FileNotFoundError(f"sample {name} is not in {SAMPLES_DIR}")
+    return p
 
 
 def read_obj(path):

@@ -144,10 +144,7 @@ def test_bad_input_edit_mode(addon, case):
 
 
 def test_good_sample(addon):
-    path = helpers.sample_path("garment_tshirt_front_diffavatar.obj")
-    if path is None:
-        pytest.skip("sample garment_tshirt_front_diffavatar.obj not found")
-    V, faces = helpers.read_obj(path)
+    V, faces = helpers.read_obj(helpers.sample_path("garment_tshirt_front_diffavatar.obj"))
     obj = helpers.make_object("tshirt", V, faces)
     before = helpers.snapshot(obj.data)
     assert run_check() == {'FINISHED'}
@@ -161,10 +158,7 @@ def test_good_sample(addon):
 
 
 def test_closed_sample(addon):
-    path = helpers.sample_path("closed_shoe_bootie.obj")
-    if path is None:
-        pytest.skip("sample closed_shoe_bootie.obj not found")
-    V, faces = helpers.read_obj(path)
+    V, faces = helpers.read_obj(helpers.sample_path("closed_shoe_bootie.obj"))
     helpers.make_object("bootie", V, faces)
     assert run_check() == {'CANCELLED'}
     assert verdict().problem == "closed"
@@ -172,12 +166,10 @@ def test_closed_sample(addon):
 
 def _bundled_samples():
     import os
-    d = helpers.SAMPLE_DIRS[0]
-    return sorted(f for f in os.listdir(d) if f.endswith(".obj")) if os.path.isdir(d) else []
+    return sorted(f for f in os.listdir(helpers.SAMPLES_DIR) if f.endswith(".obj"))
 
 
-@pytest.mark.parametrize("name", _bundled_samples() or [pytest.param("none", marks=pytest.mark.skip(
-    reason="no bundled samples/ folder"))])
+@pytest.mark.parametrize("name", _bundled_samples())
 def test_bundled_samples(addon, name):
     V, faces = helpers.read_obj(helpers.sample_path(name))
     helpers.make_object(name, V, faces)

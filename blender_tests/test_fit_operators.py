@@ -128,10 +128,7 @@ def run_op(name, undo=False):
 
 
 def sample_object(name=TSHIRT):
-    path = helpers.sample_path(name)
-    if path is None:
-        pytest.skip(f"sample {name} not found")
-    V, faces = helpers.read_obj(path)
+    V, faces = helpers.read_obj(helpers.sample_path(name))
     return helpers.make_object(name.split(".")[0], V, faces)
 
 

@@ -68,9 +68,7 @@ def main(argv):
 
     for obj in list(bpy.data.objects):
         bpy.data.objects.remove(obj)
-    sample = next(p for p in (os.path.join(REPO, "samples", args.sample),
-                              os.path.join(REPO, "..", "shared", "samples", args.sample))
-                  if os.path.isfile(p))
+    sample = args.sample if os.path.isfile(args.sample) else os.path.join(REPO, "samples", args.sample)
     sys.path.insert(0, os.path.join(REPO, "scripts"))
     import render  # scripts/render.py
     V, faces = render.read_patch_obj(sample)

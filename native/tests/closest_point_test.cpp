@@ -11,6 +11,7 @@
 #include <string>
 
 #include "flatfit/mesh_io.h"
+#include "test_meshes.h"
 
 namespace flatfit {
 namespace {
@@ -110,7 +111,7 @@ TestMesh randomSoup(int faces, unsigned seed) {
 }
 
 TestMesh sample(const std::string& file) {
-  MeshData d = readMesh(std::string(FLATFIT_SAMPLES_DIR) + "/" + file);
+  MeshData d = readMesh(test::samplePath(file));
   return {file, d.V, d.F};
 }
 
@@ -125,7 +126,7 @@ std::vector<TestMesh> testMeshes() {
   ms.push_back(randomSoup(400, 4));
   ms.push_back(sample("garment_tshirt_front_diffavatar.obj"));
   ms.push_back(sample("cap_hemisphere_bff.obj"));
-  ms.push_back(sample("sheet_curved_fold_gauss.obj"));
+  ms.push_back(sample("furniture_sofa_cushion_cover_sofa3.obj"));  // creased: a box lid
   return ms;
 }
 

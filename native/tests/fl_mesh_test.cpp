@@ -92,7 +92,7 @@ void expectBoundaryBitwise(const Patch& P, const MatrixX3d& V) {
 // unfolds isometrically.
 TEST(FlMesh, ConvergesAndUnfoldsIsometrically) {
   for (const char* name : {"animal_spot_side.obj", "garment_tshirt_front_diffavatar.obj",
-                           "garment_skirt_panel_3d_gf.obj", "body_torso_front_cgal_man.obj"}) {
+                           "garment_tshirt_back_diffavatar.obj", "body_torso_front_cgal_man.obj"}) {
     const Patch P = test::loadSample(name);
     const FlMeshResult r = makeFlattenable(P);
     EXPECT_TRUE(r.converged) << name << ": " << r.message;

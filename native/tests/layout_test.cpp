@@ -14,7 +14,7 @@ namespace {
 // the face orientation, so where the sample's faces are clockwise seen from +z it is the mirror
 // image: compare with y flipped then.
 TEST(Layout, ReproducesAPlanarPatternUpToARigidMotion) {
-  const Patch P = test::loadSample("dev_skirt_panel_flat_gf.obj");
+  const Patch P = test::loadSample("dev_tshirt_front_pattern_flat.obj");
   const LayoutResult D = layoutPattern(P.V, P.F);
   EXPECT_EQ(D.flippedTriangles, 0);
   EXPECT_LE(D.maxStrain, 1e-9);
@@ -33,7 +33,7 @@ TEST(Layout, ReproducesAPlanarPatternUpToARigidMotion) {
 
 // A non-flattenable patch still gets a valid, roughly isometric pattern.
 TEST(Layout, GeneralFlatteningHasNoFlips) {
-  const Patch P = test::loadSample("garment_shirt_front_gf.obj");
+  const Patch P = test::loadSample("garment_dress_front_diffavatar.obj");
   const LayoutResult D = layoutPattern(P.V, P.F);
   EXPECT_EQ(D.flippedTriangles, 0);
   EXPECT_GT(D.iterations, 0);

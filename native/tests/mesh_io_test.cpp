@@ -157,18 +157,18 @@ std::string readError(const std::string& name, const std::string& bytes) {
 }
 
 TEST(MeshIo, SampleRoundTripsThroughPlyAndOffExactly) {
-  const MeshData obj = readMesh(test::samplePath("garment_skirt_panel_3d_gf.obj"));
-  ASSERT_EQ(obj.F.rows(), 1472);
+  const MeshData obj = readMesh(test::samplePath("garment_tshirt_back_diffavatar.obj"));
+  ASSERT_EQ(obj.F.rows(), 2123);
   const auto faces = facesOf(obj.F);
   for (const char* format : {"ascii", "binary_little_endian", "binary_big_endian"}) {
     PlySpec s;
     s.format = format;
-    const MeshData ply = readMesh(writeText(std::string("skirt_") + format + ".ply", plyOf(obj.V, faces, s)));
+    const MeshData ply = readMesh(writeText(std::string("panel_") + format + ".ply", plyOf(obj.V, faces, s)));
     EXPECT_EQ(ply.V, obj.V) << format;  // bit for bit: doubles are not rounded through float
     EXPECT_EQ(ply.F, obj.F) << format;
     EXPECT_EQ(ply.numFileFaces, obj.numFileFaces);
   }
-  const MeshData off = readMesh(writeText("skirt.off", offOf(obj.V, obj.F)));
+  const MeshData off = readMesh(writeText("panel.off", offOf(obj.V, obj.F)));
   EXPECT_EQ(off.V, obj.V);
   EXPECT_EQ(off.F, obj.F);
   EXPECT_TRUE(checkPatch(off.V, off.F).ok());

@@ -6,8 +6,6 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 
-#include <map>
-
 #include "flatfit/angle_sum.h"
 #include "flatfit/boundary_coarsening.h"
 #include "flatfit/closest_point.h"
@@ -22,34 +20,17 @@ using namespace flatfit;
 
 namespace {
 
-// Midpoint 1-to-4 subdivision of every triangle (boundary edges included).
+// Sample `sample` subdivided 1-to-4 `times` times.
 Patch subdivided(const std::string& sample, int times) {
-  MeshData d = readMesh(test::samplePath(sample));
-  for (int k = 0; k < times; ++k) {
-    std::map<std::pair<int, int>, int> mid;
-    std::vector<Eigen::RowVector3d> extra;
-    const int nv = static_cast<int>(d.V.rows());
-    auto at = [&](int a, int b) {
-      const auto key = std::make_pair(std::min(a, b), std::max(a, b));
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      extra.push_back(0.5 * (d.V.row(a) + d.V.row(b)));
-      return mid[key] = nv + static_cast<int>(extra.size()) - 1;
-    };
-    MatrixX3i G(4 * d.F.rows(), 3);
-    for (int f = 0; f < d.F.rows(); ++f) {
-      const int a = d.F(f, 0), b = d.F(f, 1), c = d.F(f, 2);
-      const int ab = at(a, b), bc = at(b, c), ca = at(c, a);
-      G.row(4 * f) << a, ab, ca;
-      G.row(4 * f + 1) << ab, b, bc;
-      G.row(4 * f + 2) << ca, bc, c;
-      G.row(4 * f + 3) << ab, bc, ca;
-    }
-    d.V.conservativeResize(nv + static_cast<int>(extra.size()), 3);
-    for (std::size_t i = 0; i < extra.size(); ++i) d.V.row(nv + static_cast<int>(i)) = extra[i];
-    d.F = G;
-  }
-  return makePatch(d.V, d.F);
+  const test::TriMesh m = test::subdivide(test::loadMesh(sample), times);
+  return makePatch(m.V, m.F);
+}
+
+// The shoe toe cap with a slit of 6 edges (a closed dart, test::cutSlit) from its boundary point
+// nearest its centroid, subdivided twice (26.6k faces).
+Patch slitToeCap() {
+  const test::TriMesh m = test::subdivide(test::cutSlit(test::loadMesh("shoe_boot_toecap_bootie.obj"), 6), 2);
+  return makePatch(m.V, m.F);
 }
 
 TEST(BoundaryCoarsening, VerticesOnTheBoundaryInOrderWithinTheAreaBound) {
@@ -88,19 +69,19 @@ TEST(BoundaryCoarsening, StraightBoundaryGivesTargetLengths) {
   EXPECT_GE(exact, 28);
 }
 
-// The skirt panel has a slit (a closed dart): its tip's faces go all round it (angle sum 360
-// degrees). A segment over the tip would leave a gap whose chain runs up one side of the slit and
-// back down the other, which gap filling can only fan (the skirt subdivided twice then ended at
-// 190 % at 5 %).
+// A slit (a closed dart): its tip's faces go all round it (angle sum 360 degrees). A segment over
+// the tip would leave a gap whose chain runs up one side of the slit and back down the other,
+// which gap filling can only fan (the slit toe cap's pattern then overlaps itself at 1 %).
 TEST(BoundaryCoarsening, SlitTipIsACoarseBoundaryVertex) {
-  const Patch P = subdivided("garment_skirt_panel_3d_gf.obj", 2);
+  const Patch P = slitToeCap();
   const Eigen::VectorXd theta = angleSums(P.V, P.F);
   int tip = -1;
   for (int v : P.topology.boundaryLoop)
     if (tip < 0 || theta[v] > theta[tip]) tip = v;
   ASSERT_GT(theta[tip], 1.9 * std::acos(-1.0));
   BoundaryCoarseningOptions o;
-  o.segmentLength = 2.2;  // the coarse mesh's mean edge length in the multiscale fit
+  // The coarse mesh's mean edge length in the multiscale fit (250 coarse vertices).
+  o.segmentLength = std::sqrt(2 * surfaceArea(P.V, P.F) / (std::sqrt(3.0) * 250));
   auto hasTip = [&](const BoundaryCoarseningResult& B) {
     return std::find(B.vertices.begin(), B.vertices.end(), tip) != B.vertices.end();
   };
@@ -323,12 +304,12 @@ TEST(Multiscale, GarmentSubdividedAtOneAndFivePercent) {
   }
 }
 
-// At 1 % the bunny back's levels undo their fit rounds: once one does, the finer levels only
+// At 1 % the paraboloid cap's levels undo their fit rounds: once one does, the finer levels only
 // split and relax (MultiscaleOptions::stopFittingWhenUndone), with the same result and fewer
-// Jacobi iterations than when they fit and are undone again (measured: 625, 0, 0 against 625,
-// 500, 250).
+// Jacobi iterations than when they fit and are undone again (measured: 710, 550, 0 against 710,
+// 550, 625).
 TEST(Multiscale, LevelsAfterAnUndoneFitRoundOnlySplitAndRelax) {
-  const Patch P = subdivided("cap_bunny_back.obj", 1);  // 27.6k faces
+  const Patch P = subdivided("cap_paraboloid_cgal.obj", 2);  // 32.8k faces
   FitOptions o = multiscaleOptions(0.01);
   const FitResult skipping = fit(P, o);
   o.multiscale.stopFittingWhenUndone = false;
@@ -418,22 +399,24 @@ TEST(Multiscale, RetriesAddRightAngledNotchesOfTheChain) {
   EXPECT_EQ((foretold ? foretold->iterations : 0) + (failed ? failed->iterations : 0), 1);
 }
 
-// The jumpsuit front subdivided once fails 5 rounds at 5 % with fans off their edges (coarse
-// patch of 250 vertices). Gap filling on their coarse fits foretells each of them, so they stop
-// before their levels, and the kept round is the same: bitwise the same result.
+// The body back subdivided once fails 3 rounds at 5 % with fans off their edges (coarse patch of
+// 250 vertices). Gap filling on the coarse fit foretells the first of them, which stops before
+// its levels, and the kept round is the same: bitwise the same result.
 TEST(Multiscale, RoundsWithForetoldFansStopBeforeTheirLevels) {
-  const Patch P = subdivided("garment_jumpsuit_front_gf.obj", 1);  // 24k faces
+  const Patch P = subdivided("body_back_garmentcode.obj", 1);  // 17.6k faces
   FitOptions o = multiscaleOptions(0.05);
   const FitResult foretold = fit(P, o);
   o.multiscale.foretoldFanStrain = 0;
   const FitResult runThrough = fit(P, o);
   expectPromises(P, foretold, 0.05);
-  ASSERT_TRUE(stage(foretold, "foretold_rounds"));
-  EXPECT_EQ(stage(foretold, "foretold_rounds")->iterations, 5);
-  EXPECT_FALSE(stage(foretold, "failed_rounds"));
-  ASSERT_TRUE(stage(runThrough, "failed_rounds"));
-  EXPECT_EQ(stage(runThrough, "failed_rounds")->iterations, 5);
-  EXPECT_FALSE(stage(runThrough, "foretold_rounds"));
+  auto rounds = [](const FitResult& r, const char* name) {
+    const StageReport* s = stage(r, name);
+    return s ? s->iterations : 0;
+  };
+  EXPECT_GE(rounds(foretold, "foretold_rounds"), 1);
+  EXPECT_EQ(rounds(runThrough, "foretold_rounds"), 0);
+  EXPECT_EQ(rounds(foretold, "foretold_rounds") + rounds(foretold, "failed_rounds"),
+            rounds(runThrough, "failed_rounds"));
   EXPECT_EQ(foretold.F, runThrough.F);
   EXPECT_EQ(foretold.V, runThrough.V);
   EXPECT_EQ(foretold.U, runThrough.U);
@@ -477,15 +460,14 @@ TEST(Multiscale, RoundsRunOnceWhereNothingWasForetold) {
   EXPECT_FALSE(noRetries.next(false, {1, 3, 5, 9}));
 }
 
-// The slit panel of BoundaryCoarsening.SlitTipIsACoarseBoundaryVertex, fitted.
+// The slit panel of BoundaryCoarsening.SlitTipIsACoarseBoundaryVertex, fitted (its pattern
+// overlapped itself at 1 % where the tip was not a coarse boundary vertex).
 TEST(Multiscale, SlitPanelKeepsEveryPromise) {
-  const Patch P = subdivided("garment_skirt_panel_3d_gf.obj", 2);  // 24k faces
-  FitOptions o;
-  o.method = "multiscale";
-  o.maxStrain = 0.05;
-  o.perturbations = 0;
-  o.multiscale.coarsePerturbations = -1;
-  expectPromises(P, fit(P, o), 0.05);
+  const Patch P = slitToeCap();
+  for (double limit : {0.01, 0.05}) {
+    SCOPED_TRACE(limit);
+    expectPromises(P, multiscaleFit(P, limit), limit);
+  }
 }
 
 TEST(Multiscale, DevelopableCylinderStaysClose) {
@@ -497,9 +479,9 @@ TEST(Multiscale, DevelopableCylinderStaysClose) {
 }
 
 // A patch too small for CVD clusters of many faces is its own coarse mesh (no CVD, no level):
-// the skirt panel (817 vertices) failed CVD before (clusters of two faces).
+// a panel of a few hundred vertices once failed CVD (clusters of two faces).
 TEST(Multiscale, SmallPatchIsItsOwnCoarseMesh) {
-  const Patch P = test::loadSample("garment_skirt_panel_3d_gf.obj");
+  const Patch P = test::loadSample("shoe_boot_toecap_bootie.obj");  // 876 vertices
   FitOptions o;
   o.method = "multiscale";
   o.maxStrain = 0.05;

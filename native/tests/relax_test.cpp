@@ -1,6 +1,6 @@
 // Tests of the relaxation for strain control (paper Section 2.3, Eq. 6): derivatives against
 // finite differences, monotone energy, fixed vertices, compressed edges, and the pair relaxation
-// on the skirt panel (3D + its flat pattern) and on a perturbed developable case.
+// on a shoe panel (3D + a flat pattern of it) and on a perturbed developable case.
 #include "flatfit/relax.h"
 
 #include <gtest/gtest.h>
@@ -13,38 +13,32 @@
 
 #include "flatfit/mesh.h"
 #include "flatfit/mesh_io.h"
+#include "flatfit/layout.h"
 #include "flatfit/metrics.h"
+#include "test_meshes.h"
 
 namespace flatfit {
 namespace {
 
-const std::string kSamples = FLATFIT_SAMPLES_DIR;
-
-struct SkirtPair {
-  MatrixX3d V;  // the 3D panel (P, and the initial M)
-  MatrixX2d U;  // its flat pattern, rescaled to the 3D panel's total edge length
+// A 3D panel (P, and the initial M) and a flat pattern of it with the same connectivity that
+// disagrees with it smoothly: the t-shirt front's least-distortion flattening (layoutPattern,
+// 3.5 % at most), drafted 12 % too wide.
+struct PanelPair {
+  MatrixX3d V;
+  MatrixX2d U;
   MatrixX3i F;
   Topology topo;
 };
 
-const SkirtPair& skirt() {
-  static const SkirtPair pair = [] {
-    SkirtPair p;
-    const MeshData m3 = readMesh(kSamples + "/garment_skirt_panel_3d_gf.obj");
-    const MeshData m2 = readMesh(kSamples + "/dev_skirt_panel_flat_gf.obj");
-    if (m3.F != m2.F) throw std::runtime_error("skirt 3D and flat files differ in connectivity");
-    p.V = m3.V;
-    p.F = m3.F;
-    p.U = m2.V.leftCols<2>();
-    p.topo = buildTopology(static_cast<int>(p.V.rows()), p.F);
-    // Same connectivity, possibly another scale: match the total edge lengths.
-    double l3 = 0, l2 = 0;
-    for (int e = 0; e < p.topo.numEdges(); ++e) {
-      const int a = p.topo.edges(e, 0), b = p.topo.edges(e, 1);
-      l3 += (p.V.row(a) - p.V.row(b)).norm();
-      l2 += (p.U.row(a) - p.U.row(b)).norm();
-    }
-    p.U *= l3 / l2;
+const PanelPair& panel() {
+  static const PanelPair pair = [] {
+    PanelPair p;
+    const Patch P = test::loadSample("garment_tshirt_front_diffavatar.obj");
+    p.V = P.V;
+    p.F = P.F;
+    p.U = layoutPattern(P.V, P.F).U;
+    p.U.col(0) *= 1.12;
+    p.topo = P.topology;
     return p;
   }();
   return pair;
@@ -109,14 +103,14 @@ bool rowsBitwiseEqual(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, int ro
   return true;
 }
 
-// A small piece of the skirt (first faces) to keep dense checks cheap.
+// A small piece of the panel (first faces) to keep dense checks cheap.
 struct Piece {
   Eigen::MatrixXd X;
   MatrixX2i E;
 };
 
-Piece skirtPiece(int dim, int numFaces) {
-  const SkirtPair& s = skirt();
+Piece panelPiece(int dim, int numFaces) {
+  const PanelPair& s = panel();
   MatrixX3i F = s.F.topRows(numFaces);
   // Renumber the used vertices compactly.
   std::vector<int> map(s.V.rows(), -1);
@@ -167,7 +161,7 @@ class RelaxDerivatives : public ::testing::TestWithParam<int> {};
 
 TEST_P(RelaxDerivatives, GradientMatchesFiniteDifferences) {
   const int dim = GetParam();
-  Piece p = skirtPiece(dim, 60);
+  Piece p = panelPiece(dim, 60);
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> scale(0.7, 1.3);
   Eigen::VectorXd rest = lengths(p.X, p.E);
@@ -187,7 +181,7 @@ TEST_P(RelaxDerivatives, GradientMatchesFiniteDifferences) {
 
 TEST_P(RelaxDerivatives, HessianVectorMatchesFiniteDifferencesWhereStretched) {
   const int dim = GetParam();
-  Piece p = skirtPiece(dim, 60);
+  Piece p = panelPiece(dim, 60);
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> scale(0.6, 0.95), unit(-1, 1);
   Eigen::VectorXd rest = lengths(p.X, p.E);
@@ -207,7 +201,7 @@ TEST_P(RelaxDerivatives, HessianVectorMatchesFiniteDifferencesWhereStretched) {
 
 TEST_P(RelaxDerivatives, ExactHessianMatchesFiniteDifferencesAndProjectionIsPsd) {
   const int dim = GetParam();
-  Piece p = skirtPiece(dim, 30);
+  Piece p = panelPiece(dim, 30);
   std::mt19937 rng(13);
   std::uniform_real_distribution<double> scale(0.7, 1.4), unit(-1, 1);
   Eigen::VectorXd rest = lengths(p.X, p.E);
@@ -235,7 +229,7 @@ INSTANTIATE_TEST_SUITE_P(Dims, RelaxDerivatives, ::testing::Values(2, 3));
 // M's interior toward D's lengths with the boundary fixed: energy never goes up, fixed rows
 // stay bitwise.
 TEST(RelaxEdgeLengths, EnergyNeverIncreasesAndFixedVerticesStay) {
-  const SkirtPair& s = skirt();
+  const PanelPair& s = panel();
   const Eigen::VectorXd rest = lengths(s.U, s.topo.edges);
   RelaxOptions o;
   o.maxStrain = 0.001;  // tight so that it takes several steps
@@ -256,7 +250,7 @@ TEST(RelaxEdgeLengths, EnergyNeverIncreasesAndFixedVerticesStay) {
 // Interior shrunk toward the centroid compresses most edges; the rest lengths are reachable
 // (the unperturbed mesh), so the solver must get there without an uphill step.
 TEST(RelaxEdgeLengths, CompressedEdgesConverge3d) {
-  const SkirtPair& s = skirt();
+  const PanelPair& s = panel();
   const Eigen::VectorXd rest = lengths(s.V, s.topo.edges);
   Eigen::MatrixXd X0 = s.V;
   const Eigen::RowVector3d c = s.V.colwise().mean();
@@ -283,7 +277,7 @@ TEST(RelaxEdgeLengths, CompressedEdgesConverge3d) {
 // A shrunk pattern with every vertex free: all edges compressed; must re-expand to the rest
 // lengths without flipping a triangle.
 TEST(RelaxEdgeLengths, CompressedPatternConverges2dWithoutFlips) {
-  const SkirtPair& s = skirt();
+  const PanelPair& s = panel();
   const Eigen::VectorXd rest = lengths(s.U, s.topo.edges);
   const Eigen::MatrixXd X0 = perturbPattern(0.8 * s.U, s.F, s.topo.edges, 0.2, 5);
   ASSERT_EQ(countFlips(s.U, X0, s.F), 0);
@@ -299,7 +293,7 @@ TEST(RelaxEdgeLengths, CompressedPatternConverges2dWithoutFlips) {
 }
 
 TEST(RelaxEdgeLengths, RejectsBadInput) {
-  const SkirtPair& s = skirt();
+  const PanelPair& s = panel();
   Eigen::VectorXd rest = lengths(s.U, s.topo.edges);
   const Eigen::MatrixXd X0 = s.V;
   EXPECT_THROW(relaxEdgeLengths(X0, s.topo.edges, rest.head(3), s.topo.isBoundaryVertex),
@@ -325,10 +319,10 @@ void expectValidPair(const PairRelaxResult& r, const MatrixX3d& boundaryTarget,
   EXPECT_EQ(countFlips(U0, r.U, F), 0);
 }
 
-class RelaxPairSkirt : public ::testing::TestWithParam<double> {};
+class RelaxPairPanel : public ::testing::TestWithParam<double> {};
 
-TEST_P(RelaxPairSkirt, ReachesTheStrainLimitOnAllEdges) {
-  const SkirtPair& s = skirt();
+TEST_P(RelaxPairPanel, ReachesTheStrainLimitOnAllEdges) {
+  const PanelPair& s = panel();
   const double limit = GetParam();
   PairRelaxOptions o;
   o.maxStrain = limit;
@@ -338,10 +332,10 @@ TEST_P(RelaxPairSkirt, ReachesTheStrainLimitOnAllEdges) {
   EXPECT_LE(r.energy, r.initialEnergy);
 }
 
-INSTANTIATE_TEST_SUITE_P(Limits, RelaxPairSkirt, ::testing::Values(0.01, 0.05, 0.10));
+INSTANTIATE_TEST_SUITE_P(Limits, RelaxPairPanel, ::testing::Values(0.01, 0.05, 0.10));
 
 TEST(RelaxPair, Deterministic) {
-  const SkirtPair& s = skirt();
+  const PanelPair& s = panel();
   PairRelaxOptions o;
   o.maxStrain = 0.02;
   const PairRelaxResult a = relaxPair(s.V, s.U, s.F, s.V, s.topo.isBoundaryVertex, o);
@@ -352,10 +346,10 @@ TEST(RelaxPair, Deterministic) {
   EXPECT_EQ(a.iterations, b.iterations);
 }
 
-// The skirt pattern wrapped isometrically on a cylinder is developable (up to chord error);
+// The panel's pattern wrapped isometrically on a cylinder is developable (up to chord error);
 // perturb M's interior and D at random, keep the wrapped boundary as P's boundary.
 TEST(RelaxPair, PerturbedDevelopableCase) {
-  const SkirtPair& s = skirt();
+  const PanelPair& s = panel();
   const Eigen::RowVector2d lo = s.U.colwise().minCoeff(), hi = s.U.colwise().maxCoeff();
   const double R = 0.5 * (hi(0) - lo(0));
   MatrixX3d wrapped(s.U.rows(), 3);

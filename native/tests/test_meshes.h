@@ -1,8 +1,13 @@
 // Small meshes and sample loading shared by the tests.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
+#include <map>
+#include <numeric>
+#include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "flatfit/mesh.h"
@@ -100,6 +105,7 @@ inline std::vector<BadInput> badInputs() {
   return out;
 }
 
+// A mesh of the repository's samples/ folder (the tests read nothing outside the repository).
 inline std::string samplePath(const std::string& name) {
   return std::string(FLATFIT_SAMPLES_DIR) + "/" + name;
 }
@@ -107,6 +113,105 @@ inline std::string samplePath(const std::string& name) {
 inline Patch loadSample(const std::string& name) {
   const MeshData d = readMesh(samplePath(name));
   return makePatch(d.V, d.F);
+}
+
+inline TriMesh loadMesh(const std::string& name) {
+  const MeshData d = readMesh(samplePath(name));
+  return {d.V, d.F};
+}
+
+// Midpoint 1-to-4 subdivision of every triangle (boundary edges included), `times` times.
+inline TriMesh subdivide(TriMesh m, int times) {
+  for (int k = 0; k < times; ++k) {
+    std::map<std::pair<int, int>, int> mid;
+    std::vector<Eigen::RowVector3d> extra;
+    const int nv = static_cast<int>(m.V.rows());
+    auto at = [&](int a, int b) {
+      const auto key = std::make_pair(std::min(a, b), std::max(a, b));
+      auto it = mid.find(key);
+      if (it != mid.end()) return it->second;
+      extra.push_back(0.5 * (m.V.row(a) + m.V.row(b)));
+      return mid[key] = nv + static_cast<int>(extra.size()) - 1;
+    };
+    MatrixX3i G(4 * m.F.rows(), 3);
+    for (int f = 0; f < m.F.rows(); ++f) {
+      const int a = m.F(f, 0), b = m.F(f, 1), c = m.F(f, 2);
+      const int ab = at(a, b), bc = at(b, c), ca = at(c, a);
+      G.row(4 * f) << a, ab, ca;
+      G.row(4 * f + 1) << ab, b, bc;
+      G.row(4 * f + 2) << ca, bc, c;
+      G.row(4 * f + 3) << ab, bc, ca;
+    }
+    m.V.conservativeResize(nv + static_cast<int>(extra.size()), 3);
+    for (std::size_t i = 0; i < extra.size(); ++i) m.V.row(nv + static_cast<int>(i)) = extra[i];
+    m.F = G;
+  }
+  return m;
+}
+
+// A slit (a closed dart) cut into disk mesh m: a path of `steps` edges runs from the boundary
+// vertex nearest the centroid straight into the interior, one ring deeper at each step, and
+// every vertex of it but the last (the tip) is split in two, so the slit's sides coincide in 3D
+// and the tip's faces go all round it (angle sum 360 degrees), as in a sewn-up dart.
+inline TriMesh cutSlit(const TriMesh& m, int steps) {
+  const Patch P = makePatch(m.V, m.F);
+  const Topology& t = P.topology;
+  const int n = P.numVertices();
+  std::vector<int> depth(n, -1), queue;  // rings from the boundary
+  for (int v : t.boundaryLoop) depth[v] = 0, queue.push_back(v);
+  for (std::size_t q = 0; q < queue.size(); ++q)
+    for (int k = t.adjacencyStart[queue[q]]; k < t.adjacencyStart[queue[q] + 1]; ++k)
+      if (depth[t.adjacency[k]] < 0) depth[t.adjacency[k]] = depth[queue[q]] + 1, queue.push_back(t.adjacency[k]);
+  const Eigen::RowVector3d centroid = P.V.colwise().mean();
+  std::vector<int> path = {*std::min_element(t.boundaryLoop.begin(), t.boundaryLoop.end(), [&](int a, int b) {
+    return (P.V.row(a) - centroid).squaredNorm() < (P.V.row(b) - centroid).squaredNorm();
+  })};
+  Eigen::RowVector3d heading = centroid - P.V.row(path[0]);
+  for (int s = 0; s < steps; ++s) {
+    const int v = path.back();
+    int best = -1;
+    double straightest = -HUGE_VAL;
+    for (int k = t.adjacencyStart[v]; k < t.adjacencyStart[v + 1]; ++k) {
+      const int w = t.adjacency[k];
+      if (depth[w] != depth[v] + 1) continue;
+      const double c = heading.normalized().dot((P.V.row(w) - P.V.row(v)).normalized());
+      if (c > straightest) straightest = c, best = w;
+    }
+    if (best < 0) break;  // no deeper ring
+    heading = P.V.row(best) - P.V.row(v);
+    path.push_back(best);
+  }
+  std::set<std::pair<int, int>> cut;
+  for (std::size_t k = 0; k + 1 < path.size(); ++k) cut.insert(std::minmax(path[k], path[k + 1]));
+  TriMesh out{P.V, P.F};
+  for (std::size_t k = 0; k + 1 < path.size(); ++k) {
+    // The faces round path[k] in groups joined across its uncut edges; the second group gets a copy.
+    const int v = path[k];
+    std::vector<int> faces;
+    for (int f = 0; f < P.F.rows(); ++f)
+      if ((P.F.row(f).array() == v).any()) faces.push_back(f);
+    std::vector<int> group(faces.size());
+    std::iota(group.begin(), group.end(), 0);
+    const auto root = [&](int i) {
+      while (group[i] != i) i = group[i];
+      return i;
+    };
+    for (std::size_t i = 0; i < faces.size(); ++i)
+      for (std::size_t j = i + 1; j < faces.size(); ++j)
+        for (int a = 0; a < 3; ++a) {
+          const int w = P.F(faces[i], a);
+          if (w != v && (P.F.row(faces[j]).array() == w).any() && !cut.count(std::minmax(v, w)))
+            group[root(static_cast<int>(j))] = root(static_cast<int>(i));
+        }
+    const int copy = static_cast<int>(out.V.rows());
+    out.V.conservativeResize(copy + 1, 3);
+    out.V.row(copy) = P.V.row(v);
+    for (std::size_t i = 0; i < faces.size(); ++i)
+      if (root(static_cast<int>(i)) != root(0))
+        for (int a = 0; a < 3; ++a)
+          if (out.F(faces[i], a) == v) out.F(faces[i], a) = copy;
+  }
+  return out;
 }
 
 }  // namespace flatfit::test

@@ -1,0 +1,26 @@
+// Where the benchmarks find their sample collection: $FLATFIT_BENCH_SAMPLES, else the folder the
+// build names (FLATFIT_SAMPLES_DIR, the team's collection beside the repository). A benchmark
+// whose collection is absent says so and exits 0: a user's clone has only samples/.
+#pragma once
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+inline std::string benchSamplesDir() {
+  const char* dir = std::getenv("FLATFIT_BENCH_SAMPLES");
+  return dir && *dir ? dir : FLATFIT_SAMPLES_DIR;
+}
+
+// False (after a skip message naming `bench`) where the collection or one of `files` is absent.
+inline bool benchSamplesPresent(const char* bench, std::initializer_list<const char*> files = {}) {
+  const std::string dir = benchSamplesDir();
+  std::string missing = std::filesystem::is_directory(dir) ? "" : dir;
+  for (const char* f : files)
+    if (missing.empty() && !std::filesystem::exists(dir + "/" + f)) missing = dir + "/" + f;
+  if (missing.empty()) return true;
+  std::printf("%s: skipped: %s is absent (set FLATFIT_BENCH_SAMPLES to the benchmark sample collection)\n",
+              bench, missing.c_str());
+  return false;
+}
