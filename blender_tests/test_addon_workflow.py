@@ -532,7 +532,7 @@ def test_batch_script_options(addon, tmp_path):
     two_patch_object("Panels")
     bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "in.blend"), copy=True)
     report = tmp_path / "r.json"
-    run = _run_batch(tmp_path, "--object", "Panels", "--max-strain", "0.05", "--out",
+    run = _run_batch(tmp_path, "--object", "Panels", "--max-strain", "5%", "--out",
                      str(tmp_path / "out.blend"), "--report", str(report), "--method", "direct",
                      "--perturbations", "0", "--constrained-stages", "0", "--remesh-levels", "2",
                      "--inflation-levels", "1")
@@ -541,10 +541,17 @@ def test_batch_script_options(addon, tmp_path):
     assert figures["settings"] == {"perturbations": 0, "seed": 1, "constrained_stages": 0,
                                    "remesh_levels": 2, "inflation_levels": 1}
     assert figures["max_strain"] <= 0.05 + 1e-6
+    assert figures["strain_limit"] == pytest.approx(0.05)  # "5%"
 
     bad = _run_batch(tmp_path, "--object", "Panels", "--out", str(tmp_path / "x.blend"),
                      "--constrained-stages", "-1")
     assert bad.returncode == 2 and "--constrained-stages must be 0 or more" in bad.stderr
+    assert not (tmp_path / "x.blend").exists()
+    bad = _run_batch(tmp_path, "--object", "Panels", "--out", str(tmp_path / "x.blend"),
+                     "--max-strain", "5")
+    assert bad.returncode == 2, bad.stdout + bad.stderr
+    assert "--max-strain: '5' is out of range" in bad.stderr
+    assert "a fraction between 0.0001 and 0.5, e.g. 0.05 for 5 %" in bad.stderr
     assert not (tmp_path / "x.blend").exists()
 
 

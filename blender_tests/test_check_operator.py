@@ -283,9 +283,8 @@ def test_max_strain_property(addon):
     prop = settings.bl_rna.properties["max_strain"]
     assert prop.subtype == 'PERCENTAGE'
     assert settings.max_strain == pytest.approx(5.0)
-    assert (prop.hard_min, prop.hard_max) == (pytest.approx(0.1), pytest.approx(30.0))
     settings.max_strain = 100.0
-    assert settings.max_strain == pytest.approx(30.0)  # clamped
+    assert settings.max_strain == pytest.approx(50.0)  # clamped to the range of every interface
     settings.max_strain = 5.0
     assert addon.core.strain_fraction(settings.max_strain) == pytest.approx(0.05)
 

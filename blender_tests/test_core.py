@@ -139,6 +139,19 @@ def test_fit_options_defaults_and_validation():
             core.fit_options(**kwargs)
 
 
+def test_one_strain_limit_range_in_every_interface():
+    """Fractions 0.0001 to 0.5, or percentages as text, with the CLI's one-line message."""
+    native = core.native()
+    assert (native.MIN_STRAIN_LIMIT, native.MAX_STRAIN_LIMIT) == (1e-4, 0.5)
+    assert core.strain_limit(0.05) == core.strain_limit("5%") == core.strain_limit("0.05") == 0.05
+    assert core.strain_limit(native.MIN_STRAIN_LIMIT) == 1e-4 and core.strain_limit("50%") == 0.5
+    for bad in (0, -1, 5, 0.6, 1e-5, "60%", "five", None, float("nan")):
+        with pytest.raises(ValueError, match="a fraction between 0.0001 and 0.5, e.g. 0.05 for 5 %"):
+            core.strain_limit(bad)
+        with pytest.raises(ValueError, match="max_strain"):
+            core.fit_options(max_strain=bad)
+
+
 def test_constrained_fitting_can_be_switched_off_and_lowers_the_error():
     V, F = _curved_grid()
     on = core.fit_patch(V, F, method="direct", max_strain=0.03, perturbations=0)

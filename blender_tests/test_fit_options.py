@@ -61,6 +61,17 @@ def test_properties_defaults_ranges_and_texts(addon):
         addon.core.fit_options(remesh_levels=-1)
 
 
+def test_max_strain_has_the_range_of_every_interface(addon):
+    """Max Strain (percent) spans the native library's strain limits, the CLI's and core's."""
+    native = addon.core.native()
+    p = bpy.context.scene.flatfit.bl_rna.properties["max_strain"]
+    assert p.hard_min == pytest.approx(100 * native.MIN_STRAIN_LIMIT)
+    assert p.hard_max == pytest.approx(100 * native.MAX_STRAIN_LIMIT)
+    for percent in (p.hard_min, p.hard_max):
+        limit = addon.core.strain_fraction(percent)
+        assert addon.core.fit_options(max_strain=limit)["max_strain"] == pytest.approx(limit)
+
+
 def test_options_reach_the_native_fit(addon, monkeypatch):
     calls = spy_native_fit(addon, monkeypatch)
     V, quads = paraboloid(4)

@@ -39,8 +39,8 @@ class BatchError(Exception):
 def parse(argv):
     p = argparse.ArgumentParser(prog="batch_fit.py", description=__doc__.split("\n\n")[0])
     p.add_argument("--object", required=True, help="name of the mesh object to fit")
-    p.add_argument("--max-strain", type=float, default=0.05,
-                   help="strain limit as a fraction (0.05 = 5 %%)")
+    p.add_argument("--max-strain", default="0.05",
+                   help="strain limit: a fraction between 0.0001 and 0.5 (0.05 = 5 %%), or 5%%")
     p.add_argument("--out", required=True, help="the .blend file to save")
     p.add_argument("--obj", help="also write the result as OBJ (v, vt, f)")
     p.add_argument("--report", help="also write the figures as JSON")
@@ -58,8 +58,6 @@ def parse(argv):
     p.add_argument("--normalised-uv", action="store_true", help="UV map in the 0-1 square")
     p.add_argument("--pattern-object", action="store_true", help="also create the pattern object")
     args = p.parse_args(argv)
-    if not 0.0 < args.max_strain < 1.0:
-        p.error(f"--max-strain is a fraction between 0 and 1 (0.05 = 5 %), got {args.max_strain}")
     for name in SETTINGS:
         value = getattr(args, name)
         if value is not None and value < 0:
@@ -137,6 +135,10 @@ def main(argv):
     args = parse(argv)
     start = time.perf_counter()
     flatfit = enable_addon()
+    try:
+        args.max_strain = flatfit.core.strain_limit(args.max_strain, "--max-strain")
+    except ValueError as err:
+        raise BatchError(str(err), 2) from None
     obj = pick_object(args.object)
     settings = bpy.context.scene.flatfit
     configure(settings, args)

@@ -27,6 +27,7 @@ except ImportError:  # pragma: no cover - `import core` with addon/flatfit on sy
 _INT32 = np.iinfo(np.int32)
 
 
+
 class NativeModuleMissing(ImportError):
     """The compiled module ``_flatfit_native`` is not next to this file."""
 
@@ -97,9 +98,25 @@ def as_pattern(U, num_vertices: int, name: str = "U") -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.float64)
 
 
+def strain_limit(value, name: str = "max_strain") -> float:
+    """`value` as a strain limit (fraction): a number, or a string holding a fraction ('0.05') or a
+    percentage ('5%'), in the range every interface shares (the native parse_strain_limit:
+    0.0001 to 0.5). ValueError says what is allowed."""
+    try:
+        text = value if isinstance(value, str) else repr(float(value))
+    except (TypeError, ValueError):
+        text = repr(value)
+    try:
+        return native().parse_strain_limit(text)
+    except ValueError as err:
+        raise ValueError(f"{name}: {err}") from None
+
+
 def strain_fraction(percent: float) -> float:
-    """Converts the panel's percentage (5.0 means 5 %) into the library's fraction (0.05)."""
-    value = float(percent)
+    """Converts the panel's percentage (5.0 means 5 %) into the library's fraction (0.05). Blender
+    keeps float properties in single precision: the value is first rounded to the 7 digits that
+    holds, so 0.01 % gives 0.0001, not 9.99999978e-05."""
+    value = float(f"{float(percent):.7g}")
     if not np.isfinite(value) or value <= 0.0:
         raise ValueError(f"the strain limit must be a positive percentage, got {percent}")
     return value / 100.0
@@ -250,14 +267,12 @@ def fit_options(method: str = "direct", max_strain: float = 0.05, fit_tolerance:
         raise ValueError(f"method must be one of {FIT_METHODS}, got {method!r}")
     options = {
         "method": method,
-        "max_strain": _positive("max_strain", max_strain),
+        "max_strain": strain_limit(max_strain),
         "fit_tolerance": _positive("fit_tolerance", fit_tolerance),
         "w1": _positive("w1", w1, allow_zero=True),
         "w2": _positive("w2", w2, allow_zero=True),
         "bending": _positive("bending", bending, allow_zero=True),
     }
-    if options["max_strain"] >= 1.0:
-        raise ValueError(f"max_strain is a fraction (0.05 = 5 %) below 1, got {max_strain!r}")
     if fit_max_steps is not None:
         options["fit_max_steps"] = _whole("fit_max_steps", fit_max_steps, minimum=1)
     options["perturbations"] = _whole("perturbations", perturbations, minimum=0)

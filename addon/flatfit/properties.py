@@ -116,7 +116,8 @@ class FLATFIT_PG_settings(bpy.types.PropertyGroup):
         name="Max Strain",
         description=("Largest stretch or compression allowed on any edge between the 3D result and "
                      "the flat pattern (1 % leather, 5 % cotton, 10 % neoprene)"),
-        subtype='PERCENTAGE', default=5.0, min=0.1, max=30.0, soft_min=0.5, soft_max=15.0,
+        # The range every interface shares (core.MIN_STRAIN_LIMIT, MAX_STRAIN_LIMIT), in percent.
+        subtype='PERCENTAGE', default=5.0, min=0.01, max=50.0, soft_min=0.5, soft_max=15.0,
         precision=1, step=10, update=_max_strain_changed)
     material: EnumProperty(
         name="Material", items=MATERIAL_ITEMS, default='COTTON', update=_material_changed,

@@ -22,6 +22,7 @@ using namespace flatfit;
 // Exit codes: 0 ok, 1 invalid input mesh or failed fit, 2 usage / file errors.
 constexpr int kExitInvalid = 1;
 constexpr int kExitFile = 2;
+constexpr int kExitUsage = 2;
 
 int runCheck(const std::string& path) {
   const MeshData data = readMesh(path);
@@ -259,8 +260,20 @@ int main(int argc, char** argv) {
                      "method auto: use multiscale for patches with more faces than this")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  fitCmd->add_option("--max-strain", fa.options.maxStrain, "strain limit on every edge (0.05 = 5 %)")
-      ->check(CLI::Range(1e-4, 0.5))
+  fitCmd->add_option("--max-strain", fa.options.maxStrain, "strain limit: " + strainLimitRange() + ", or 5%")
+      ->transform(CLI::Validator(
+          [](std::string& text) {
+            try {
+              std::ostringstream s;
+              s.precision(17);
+              s << parseStrainLimit(text);
+              text = s.str();
+              return std::string();
+            } catch (const std::invalid_argument& e) {
+              return std::string(e.what());
+            }
+          },
+          "FRACTION|PERCENT%"))
       ->capture_default_str();
   fitCmd->add_option("--report", fa.report, "write a JSON report (metrics, stages, timings)");
   fitCmd->add_option("--svg", fa.svg, "write the pattern as an SVG cutting pattern (true scale)");
@@ -327,7 +340,24 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   exportCmd->add_option("--name", ea.name, "piece name (several pieces: NAME_1, NAME_2, ...; default: the file's name)");
 
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) return app.exit(e);  // --help
+    // One line that says what is wrong, and where the allowed forms are listed.
+    const std::vector<CLI::App*> given = app.get_subcommands();
+    if (given.empty()) {
+      const std::string first = argc > 1 ? argv[1] : "";
+      std::cerr << "flatfit: "
+                << (first.empty() ? "a command is required"
+                    : first[0] == '-' ? "'" + first + "' is not an option of flatfit itself"
+                                      : "'" + first + "' is not a flatfit command")
+                << ": use check, fit, metrics or export (see 'flatfit --help')\n";
+    } else {
+      std::cerr << "flatfit: " << e.what() << " (see 'flatfit " << given.front()->get_name() << " --help')\n";
+    }
+    return kExitUsage;
+  }
   try {
     if (*check) return runCheck(checkPath);
     if (*metrics) return runMetrics(metricsPatch, metricsResult);

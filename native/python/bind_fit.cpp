@@ -159,6 +159,14 @@ void bind_fit(py::module_& m) {
       "cannot meet its promises; where only the strain limit was missed, its best_effort holds "
       "the closest valid result (the same dict, over the limit).");
 
+  m.attr("MIN_STRAIN_LIMIT") = kMinStrainLimit;
+  m.attr("MAX_STRAIN_LIMIT") = kMaxStrainLimit;
+  m.def("strain_limit_range", &strainLimitRange,
+        "The strain limits every interface accepts, in words: 'a fraction between 0.0001 and 0.5, ...'.");
+  m.def("parse_strain_limit", &parseStrainLimit, py::arg("text"),  // std::invalid_argument: ValueError
+      "The strain limit of a fraction ('0.05') or a percentage ('5%'); ValueError saying what is "
+      "allowed where it is neither or out of range.");
+
   m.def(
       "metrics",
       [](const MatrixX3d& PV, const MatrixX3i& PF, const MatrixX3d& V, const MatrixX2d& U,

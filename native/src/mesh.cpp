@@ -128,7 +128,7 @@ MeshCheck checkPatch(const MatrixX3d& V, const MatrixX3i& F) {
   if (nv == 0 || nf == 0)
     return fail(MeshProblem::Empty,
                 "The mesh is empty (" + std::to_string(nv) + " vertices, " + std::to_string(nf) +
-                    " faces). Select a mesh object with at least one triangle.",
+                    " faces): a patch needs at least one triangle.",
                 {}, {});
 
   // Index range.

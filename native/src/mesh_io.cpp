@@ -125,6 +125,17 @@ Soup parseObj(const std::string& bytes, const std::string& path) {
     const std::string_view line = text.substr(begin, end - begin);
     begin = end + 1;
     ++lineNo;
+    // A text OBJ holds no control characters but tabs, form feeds and line ends: anything else
+    // is another kind of file under an .obj name (an image, an archive, a binary mesh).
+    for (std::size_t k = 0; k < line.size(); ++k) {
+      const unsigned char c = static_cast<unsigned char>(line[k]);
+      if (c < 0x20 && c != '\t' && c != '\r' && c != '\f' && c != '\v') {
+        char what[64];
+        std::snprintf(what, sizeof what, "binary data (byte 0x%02x at offset %zu)", c,
+                      static_cast<std::size_t>(line.data() - text.data()) + k);
+        throw bad(std::string(what) + ": this is not an OBJ text file");
+      }
+    }
     words.clear();
     tokens::splitWords(line, words);
     if (words.empty() || words[0][0] == '#') continue;
@@ -165,6 +176,11 @@ Soup parseObj(const std::string& bytes, const std::string& path) {
       s.mesh.faceStart.push_back(static_cast<int>(s.mesh.corners.size()));
     }
   }
+  if (points.empty() && s.mesh.numFaces() == 0)
+    throw std::runtime_error("cannot read '" + path + "': " +
+                             (lineNo == 0 ? std::string("the file is empty")
+                                          : "no 'v' or 'f' line in its " + std::to_string(lineNo) + " lines") +
+                             ": an OBJ mesh lists its vertices as 'v x y z' and its triangles as 'f a b c'");
   s.vertexUV.assign(points.size(), Eigen::Vector2d(0, 0));
   s.hasVertexUV.assign(points.size(), 0);
   for (std::size_t c = 0; c < s.mesh.corners.size(); ++c) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <exception>
@@ -266,8 +267,41 @@ FitResult winnerResult(const FitResult& reports, const Candidate& winner, int k,
 
 }  // namespace
 
+std::string strainLimitRange() {
+  return "a fraction between 0.0001 and 0.5, e.g. 0.05 for 5 %";
+}
+
+double parseStrainLimit(const std::string& text) {
+  std::string number = text;
+  while (!number.empty() && std::isspace(static_cast<unsigned char>(number.back()))) number.pop_back();
+  const bool percent = !number.empty() && number.back() == '%';
+  if (percent) number.pop_back();
+  double value = 0;
+  std::size_t used = 0;
+  try {
+    value = std::stod(number, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  while (used < number.size() && std::isspace(static_cast<unsigned char>(number[used]))) ++used;
+  if (used == 0 || used != number.size() || !std::isfinite(value))
+    throw std::invalid_argument("'" + text + "' is not a strain limit: give " + strainLimitRange() +
+                                ", or a percentage such as 5%");
+  if (percent) value /= 100;
+  if (value >= kMinStrainLimit && value <= kMaxStrainLimit) return value;
+  std::string message = "'" + text + "' is out of range: the strain limit is " + strainLimitRange();
+  if (!percent && value > kMaxStrainLimit && value <= 100 * kMaxStrainLimit)
+    message += " (for " + number + " % write " + number + "%)";
+  throw std::invalid_argument(message);
+}
+
 FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback& callback,
               const ClosestPointQuery* target) {
+  if (!(options.maxStrain >= kMinStrainLimit && options.maxStrain <= kMaxStrainLimit)) {
+    std::ostringstream s;
+    s << "the strain limit " << options.maxStrain << " is out of range: it must be " << strainLimitRange();
+    throw std::invalid_argument(s.str());
+  }
   if (options.method == "multiscale" ||
       (options.method == "auto" && P.numFaces() > options.multiscaleAboveFaces))
     return requireFinite(fitMultiscale(P, options, callback, target));
@@ -279,8 +313,6 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
   if (options.method != "fl" && options.method != "direct")
     throw std::invalid_argument("unknown method '" + options.method +
                                 "' (use 'fl', 'direct', 'multiscale' or 'auto')");
-  if (!(options.maxStrain > 0 && options.maxStrain < 1))
-    throw std::invalid_argument("the strain limit must be between 0 and 1 (e.g. 0.05 for 5 %)");
   if (options.perturbations < 0) throw std::invalid_argument("the number of perturbations must be >= 0");
 
   // The user's callback is serialised (candidates report from several threads), and once it

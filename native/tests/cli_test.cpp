@@ -34,11 +34,82 @@ TEST(Cli, CheckRejectsEveryBadInputClassWithItsOwnMessage) {
     EXPECT_EQ(r.status, 1) << bad.problem << ": " << r.output;
     EXPECT_NE(r.output.find("(" + bad.problem + ")"), std::string::npos) << r.output;
   }
-  const std::string empty = tempPath("empty.obj");
-  std::ofstream(empty) << "# nothing\n";
-  const CliRun r = runCli("check " + empty);
+  const std::string points = tempPath("points.obj");
+  std::ofstream(points) << "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+  const CliRun r = runCli("check " + points);
   EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.output.find("(empty)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("at least one triangle"), std::string::npos) << r.output;
+}
+
+// The number of lines of `text` (the last one need not end in a newline).
+int lineCount(const std::string& text) {
+  int n = 0;
+  for (char c : text) n += c == '\n';
+  return n + (!text.empty() && text.back() != '\n');
+}
+
+// Every usage error exits 2 with one line that says what is allowed.
+TEST(Cli, UsageErrorsExitTwoWithOneLineThatSaysWhatIsAllowed) {
+  const std::string patch = test::samplePath("dev_half_cylinder_cgal.obj"), out = tempPath("usage.obj");
+  for (const char* limit : {"0", "-1", "5", "0.6", "1e-5", "60%", "five"}) {
+    const CliRun r = runCli("fit " + patch + " -o " + out + " -q --max-strain " + limit);
+    EXPECT_EQ(r.status, 2) << limit << ": " << r.output;
+    EXPECT_EQ(lineCount(r.output), 1) << r.output;
+    EXPECT_NE(r.output.find("--max-strain"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("a fraction between 0.0001 and 0.5, e.g. 0.05 for 5 %"), std::string::npos) << r.output;
+  }
+  const std::pair<std::string, std::string> cases[] = {
+      {"", "a command is required: use check, fit, metrics or export"},
+      {"frobnicate x.obj", "'frobnicate' is not a flatfit command: use check, fit, metrics or export"},
+      {"--bogus", "'--bogus' is not an option of flatfit itself"},
+      {"fit " + patch, "--output is required"},
+      {"fit " + patch + " -o " + out + " --method magic", "--method: magic not in {fl,direct,multiscale,auto}"},
+      {"fit " + patch + " -o " + out + " --perturbations many", "--perturbations"},
+      {"check", "input is required"},
+      {"metrics " + patch, "result is required"},
+      {"export " + patch + " --unit cm", "--unit: cm not in {mm,in}"},
+  };
+  for (const auto& [args, says] : cases) {
+    const CliRun r = runCli(args);
+    EXPECT_EQ(r.status, 2) << args << ": " << r.output;
+    EXPECT_EQ(lineCount(r.output), 1) << r.output;
+    EXPECT_NE(r.output.find(says), std::string::npos) << args << ": " << r.output;
+  }
+  const CliRun help = runCli("fit --help");
+  EXPECT_EQ(help.status, 0);
+  EXPECT_NE(help.output.find("--max-strain"), std::string::npos);
+}
+
+TEST(Cli, StrainLimitAsAPercentage) {
+  const std::string out = tempPath("percent.obj"), report = tempPath("percent.json");
+  const CliRun r = runCli("fit " + test::samplePath("dev_half_cylinder_cgal.obj") + " -o " + out +
+                          " -q --perturbations 0 --max-strain 5% --report " + report);
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::stringstream json;
+  json << std::ifstream(report).rdbuf();
+  EXPECT_NE(json.str().find("\"max_strain_limit\": 0.05,"), std::string::npos) << json.str().substr(0, 400);
+}
+
+// A file that is not a mesh of its format is a file error that names the format and the line,
+// not an invalid patch.
+TEST(Cli, FilesThatAreNotMeshesOfTheirFormatAreFileErrors) {
+  const std::string png = tempPath("image.obj"), empty = tempPath("empty.obj"), notes = tempPath("notes.obj");
+  std::ofstream(png, std::ios::binary) << std::string("\x89PNG\r\n\x1a\n\0\0\0\rIHDR", 16);
+  std::ofstream(empty).close();
+  std::ofstream(notes) << "# a comment\nmtllib panel.mtl\n";
+  const std::pair<std::string, std::string> cases[] = {
+      {png, "line 2: binary data (byte 0x1a at offset 6): this is not an OBJ text file"},
+      {empty, "the file is empty: an OBJ mesh lists its vertices as 'v x y z'"},
+      {notes, "no 'v' or 'f' line in its 2 lines: an OBJ mesh lists"},
+  };
+  for (const auto& [path, says] : cases)
+    for (const std::string command : {"check ", "fit "}) {
+      const CliRun r = runCli(command + path + (command == "fit " ? " -o " + tempPath("nothing.obj") : ""));
+      EXPECT_EQ(r.status, 2) << path << ": " << r.output;
+      EXPECT_NE(r.output.find(says), std::string::npos) << r.output;
+      EXPECT_EQ(r.output.find("Select"), std::string::npos) << r.output;
+    }
 }
 
 TEST(Cli, CheckRefusesQuadsMissingFilesAndUnknownFormats) {

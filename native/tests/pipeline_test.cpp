@@ -259,8 +259,31 @@ TEST(Pipeline, RejectsBadOptions) {
   o.method = "magic";
   EXPECT_THROW(fit(P, o), std::invalid_argument);
   o.method = "direct";
-  o.maxStrain = 0;
-  EXPECT_THROW(fit(P, o), std::invalid_argument);
+  for (double s : {0.0, -1.0, 0.6, 5.0, 0.99e-4, std::nan("")}) {
+    o.maxStrain = s;
+    EXPECT_THROW(fit(P, o), std::invalid_argument) << s;
+    o.method = "multiscale";
+    EXPECT_THROW(fit(P, o), std::invalid_argument) << s;
+    o.method = "direct";
+  }
+}
+
+// One range in every interface: fractions 0.0001 to 0.5, or percentages.
+TEST(Pipeline, StrainLimitsAreFractionsOrPercentagesInOneRange) {
+  EXPECT_EQ(parseStrainLimit("0.05"), 0.05);
+  EXPECT_EQ(parseStrainLimit("5%"), 0.05);
+  EXPECT_EQ(parseStrainLimit("5 %"), 0.05);
+  EXPECT_EQ(parseStrainLimit("0.0001"), kMinStrainLimit);
+  EXPECT_EQ(parseStrainLimit("50%"), kMaxStrainLimit);
+  for (const char* bad : {"0", "-1", "5", "0.51", "1e-5", "60%", "", "%", "five", "0.05x", "nan", "inf"}) {
+    try {
+      parseStrainLimit(bad);
+      ADD_FAILURE() << "'" << bad << "' was accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("a fraction between 0.0001 and 0.5, e.g. 0.05 for 5 %"), std::string::npos)
+          << e.what();
+    }
+  }
 }
 
 }  // namespace

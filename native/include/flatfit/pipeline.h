@@ -43,6 +43,19 @@ namespace flatfit {
 
 struct FitResult;
 
+// The strain limits a fit accepts, the same in every interface (CLI, Python, add-on, batch
+// script): fractions from 0.0001 (0.01 %) to 0.5 (50 %).
+inline constexpr double kMinStrainLimit = 1e-4;
+inline constexpr double kMaxStrainLimit = 0.5;
+
+// "a fraction between 0.0001 and 0.5, e.g. 0.05 for 5 %": the allowed range, for messages.
+std::string strainLimitRange();
+
+// A strain limit written as a fraction ("0.05") or a percentage ("5%", "5 %"); throws
+// std::invalid_argument, whose message says what is allowed, where `text` is neither or the
+// value is outside [kMinStrainLimit, kMaxStrainLimit].
+double parseStrainLimit(const std::string& text);
+
 struct FitOptions {
   std::string method = "auto";  // "fl", "direct", "multiscale" (Sec. 3, multiscale.h) or "auto"
   // Method "auto": multiscale above this many faces of P, else direct. Direct takes about a second
