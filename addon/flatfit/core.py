@@ -376,7 +376,7 @@ def _fit_result(out, options) -> "FitResult":
 
 
 def result_metrics(P_V, P_F, V, U, F) -> dict:
-    """All metrics (ARCHITECTURE.md definitions) of a result (V, U, F) against the patch
+    """All metrics (docs/metrics.md) of a result (V, U, F) against the patch
     (P_V, P_F): strains between V and U, shape error against P. Raises ValueError on bad shapes."""
     P_V = as_vertices(P_V, "P_V")
     P_F = as_faces(P_F, "P_F")
@@ -767,7 +767,7 @@ def normalised_layout(corner_U):
 
 
 def write_result_obj(path, V, F, corner_U, patch_list=None) -> None:
-    """Writes the file contract (ARCHITECTURE.md): `v` (M), `vt` (pattern), `f a/ta b/tb c/tc`.
+    """Writes the file contract (docs/cli.md): `v` (M), `vt` (pattern), `f a/ta b/tb c/tc`.
     With one patch there is one vt per vertex, in vertex order (vertices of no triangle get
     0 0); with several, one vt per (vertex, piece) and a `g NAME` line before each piece."""
     V = as_vertices(V)

@@ -4,7 +4,7 @@ import bpy
 from bpy.props import (BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty,
                        StringProperty)
 
-# Material presets: strain limit in percent (ARCHITECTURE.md: 1 % leather, 5 % cotton, 10 % neoprene).
+# Material presets: strain limit in percent (1 % leather, 5 % cotton, 10 % neoprene).
 MATERIAL_STRAIN = {'LEATHER': 1.0, 'COTTON': 5.0, 'NEOPRENE': 10.0}
 MATERIAL_ITEMS = [
     ('LEATHER', "Leather (1 %)", "Barely stretches: strain limit 1 %"),

@@ -181,5 +181,5 @@ void bind_fit(py::module_& m) {
         return metricsDict(r);
       },
       py::arg("P_V"), py::arg("P_F"), py::arg("V"), py::arg("U"), py::arg("F"),
-      "All metrics (ARCHITECTURE.md definitions) of a result (V, U, F) against the patch P.");
+      "All metrics (docs/metrics.md) of a result (V, U, F) against the patch P.");
 }

@@ -5,7 +5,7 @@
 // (mesh.h) sees exactly what is in the file. Polygons with more than three corners are kept in
 // `polygonSizes` so the caller can refuse them with a clear message.
 //
-// The result file contract (ARCHITECTURE.md): `v x y z` (M), `vt u v` (D, one per vertex, same
+// The result file contract (docs/cli.md): `v x y z` (M), `vt u v` (D, one per vertex, same
 // order) and `f a/a b/b c/c`, 1-based, written with 17 significant digits.
 #pragma once
 

@@ -1,5 +1,5 @@
 // Quality metrics of a result (M, D) against the input patch P, exactly as defined in
-// ARCHITECTURE.md. They are computed from the output alone (positions, pattern, faces), never
+// docs/metrics.md. They are computed from the output alone (positions, pattern, faces), never
 // from a solver's own bookkeeping, so the CLI, the add-on, tests and benchmarks all agree.
 //
 // - strain of edge (i,j): | |v_i - v_j| / |u_i - u_j| - 1 | over all edges of M; max and mean.

@@ -1,4 +1,4 @@
-// The one entry point: fit(P, options, progress) -> FitResult (ARCHITECTURE.md data flow).
+// The one entry point: fit(P, options, progress) -> FitResult (docs/algorithm.md).
 //
 // method "fl":     FL-mesh processing ([6], Eq. 1) -> M0, global layout -> D0. The baseline:
 //                  fully flattenable (strain ~0) but far from P on curved patches.

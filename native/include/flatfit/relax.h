@@ -27,7 +27,7 @@
 //    over ALL edges, jointly over M's interior vertices and all of D's vertices, with the flip
 //    guard on D; l_e is the input pattern length and w_e = 1 / l_e^2, so the first part is about
 //    the sum of squared strains. Stops when the strain | |v_i - v_j| / |u_i - u_j| - 1 | over
-//    ALL edges (boundary edges included, ARCHITECTURE.md) is <= (1 - margin) * maxStrain.
+//    ALL edges (boundary edges included, docs/metrics.md) is <= (1 - margin) * maxStrain.
 //    Why D moves: an edge between two boundary vertices has its 3D length fixed by P, so only D
 //    can change its strain. With D fixed and mu = 0 the first part is Eq. 6 (edge-weighted).
 //    Why one joint solve and not alternating 3D (Eq. 6, D fixed) and 2D (M fixed) steps: the
@@ -140,7 +140,7 @@ struct PairRelaxResult {
   int iterations3d = 0;         // = iterations (M moves in every joint iteration)
   int iterations2d = 0;         // = 0 (no separate 2D step), so 3d + 2d = iterations
   double initialMaxStrain = 0;  // max strain of (V with its boundary placed, U) before relaxing
-  double maxStrain = 0;         // max strain over all edges (ARCHITECTURE.md definition)
+  double maxStrain = 0;         // max strain over all edges (docs/metrics.md)
   double meanStrain = 0;        // mean strain over all edges
   bool converged = false;       // maxStrain <= options.maxStrain
   double initialEnergy = 0;     // J before relaxing (boundary placed)
