@@ -58,6 +58,12 @@ json metricsJson(const Metrics& m) {
       {"max_strain", m.maxStrain},
       {"mean_strain", m.meanStrain},
       {"max_strain_edge", m.maxStrainEdge},
+      {"principal_strain",
+       {{"max", m.maxPrincipalStrain},
+        {"mean", m.meanPrincipalStrain},
+        {"max_face", m.maxPrincipalStrainFace},
+        {"area_fraction_over", {{"0.01", m.areaFractionOver(0.01)}, {"0.05", m.areaFractionOver(0.05)},
+                                {"0.1", m.areaFractionOver(0.1)}}}}},
       {"shape_error", m.shape.mean},
       {"shape_error_over_diagonal", m.shape.meanOverDiagonal},
       {"max_distance_m_to_p", m.shape.maxMToP},
@@ -123,7 +129,9 @@ void writeFit(const FitArgs& a, const Patch& P, const ClosestPointQuery& onP, co
       {"output", a.output},
       {"method", a.options.method},
       {"max_strain_limit", a.options.method == "fl" ? 0.0 : a.options.maxStrain},
+      {"strain_measure", r.strainMeasure},
       {"strain_limit_met", limitMet},
+      {"area_fraction_over_limit", m.areaFractionOver(a.options.maxStrain)},
       {"fl_angle_residual", r.angleResidual},
       {"fl_converged", r.flConverged},
       {"seconds", r.seconds},
@@ -143,9 +151,16 @@ void writeFit(const FitArgs& a, const Patch& P, const ClosestPointQuery& onP, co
     if (!out) throw std::runtime_error("cannot write '" + a.report + "'");
     out << report.dump(2) << "\n";
   }
-  std::printf("%s: %d faces, max strain %.4g %%, mean %.4g %%, E/diagonal %.4g, boundary gap %.3g, %.2f s\n",
-              a.output.c_str(), m.numFaces, 100 * m.maxStrain, 100 * m.meanStrain,
-              m.shape.meanOverDiagonal, m.boundaryGap, r.seconds);
+  std::printf("%s: %d faces, max strain %.4g %% in triangles (%.4g %% on edges), %.3g %% of the pattern's area "
+              "over %.4g %%, E/diagonal %.4g, boundary gap %.3g, %.2f s\n",
+              a.output.c_str(), m.numFaces, 100 * m.maxPrincipalStrain, 100 * m.maxStrain,
+              100 * m.areaFractionOver(a.options.maxStrain), 100 * a.options.maxStrain, m.shape.meanOverDiagonal,
+              m.boundaryGap, r.seconds);
+  if (a.options.method != "fl" && a.options.strainMeasure == "triangle" && r.strainMeasure == "edge")
+    std::fprintf(stderr,
+                 "flatfit: note: method multiscale keeps the limit on edges only; in some direction %.3g %% of "
+                 "the pattern's area is over it (max %.4g %%). --method direct keeps it in every triangle.\n",
+                 100 * m.areaFractionOver(a.options.maxStrain), 100 * m.maxPrincipalStrain);
 }
 
 int runFit(const FitArgs& a) {
@@ -274,6 +289,11 @@ int main(int argc, char** argv) {
             }
           },
           "FRACTION|PERCENT%"))
+      ->capture_default_str();
+  fitCmd->add_option("--strain-measure", fa.options.strainMeasure,
+                     "what the limit bounds: triangle (every triangle's principal strains, in every "
+                     "direction) or edge (every edge's length, the paper's measure)")
+      ->check(CLI::IsMember({"triangle", "edge"}))
       ->capture_default_str();
   fitCmd->add_option("--report", fa.report, "write a JSON report (metrics, stages, timings)");
   fitCmd->add_option("--svg", fa.svg, "write the pattern as an SVG cutting pattern (true scale)");

@@ -12,6 +12,7 @@
 #include "flatfit/boundary_contact.h"
 #include "flatfit/closest_point.h"
 #include "flatfit/metrics.h"
+#include "flatfit/triangle_map.h"
 
 namespace flatfit {
 namespace {
@@ -77,6 +78,8 @@ class Solver {
     const Eigen::VectorXd strain0 = edgeStrains(V_, U_, P_.topology.edges);
     if (strain0.size() && !(strain0.maxCoeff() < limit_))
       throw std::invalid_argument("fitWithinStrain: the input's max strain is not below the margin");
+    if (o_.principal && !(trianglePrincipalStrains(V_, U_, P_.F).maxCoeff() < limit_))
+      throw std::invalid_argument("fitWithinStrain: the input's max principal strain is not below the margin");
     updateClosestPoints();
     r.initialFit = fitEnergy(V_);
     r.stopReason = "done";
@@ -112,6 +115,7 @@ class Solver {
     r.U = U_;
     const Eigen::VectorXd strain = edgeStrains(V_, U_, P_.topology.edges);
     r.maxStrain = strain.size() ? strain.maxCoeff() : 0;
+    r.maxPrincipalStrain = P_.numFaces() ? trianglePrincipalStrains(V_, U_, P_.F).maxCoeff() : 0;
     return r;
   }
 
@@ -162,7 +166,44 @@ class Solver {
       if (!(std::abs(sigma) < limit_)) return kInf;
       barrier -= std::log1p(-sigma * sigma / s2);
     }
+    if (o_.principal) {
+      const double hi2 = (1 + limit_) * (1 + limit_), lo2 = (1 - limit_) * (1 - limit_);
+      for (int f = 0; f < P_.numFaces(); ++f) {
+        const TriangleMap m = triangleMap(V, U, P_.F(f, 0), P_.F(f, 1), P_.F(f, 2));
+        for (double lambda : m.lambda) {
+          if (!(lambda > lo2 && lambda < hi2)) return kInf;
+          barrier -= std::log((hi2 - lambda) * (lambda - lo2) / (hi2 - 1) / (1 - lo2));
+        }
+      }
+    }
     return t * fitEnergy(V) + barrier + shapeEnergy(U) + foldEnergy(V) + contact_.value(U);
+  }
+
+  // The principal-strain barrier's gradient and Gauss-Newton Hessian, psi''(lambda) grad
+  // lambda grad lambda^T per eigenvalue (positive semi-definite), into g and H.
+  void addPrincipalBarrier(Eigen::VectorXd& g) {
+    const double hi2 = (1 + limit_) * (1 + limit_), lo2 = (1 - limit_) * (1 - limit_);
+    const int nInt3 = 3 * static_cast<int>(P_.topology.interiorVertices.size());
+    std::array<int, 15> dofs{};
+    for (int f = 0; f < P_.numFaces(); ++f) {
+      for (int k = 0; k < 3; ++k) {
+        const int v = P_.F(f, k);
+        for (int i = 0; i < 3; ++i) dofs[3 * k + i] = mIndex_[v] < 0 ? -1 : 3 * mIndex_[v] + i;
+        for (int i = 0; i < 2; ++i) dofs[9 + 2 * k + i] = nInt3 + 2 * v + i;
+      }
+      const TriangleMap m = triangleMap(V_, U_, P_.F(f, 0), P_.F(f, 1), P_.F(f, 2));
+      for (int k = 0; k < 2; ++k) {
+        const double up = hi2 - m.lambda[k], down = m.lambda[k] - lo2;
+        const double d1 = 1 / up - 1 / down, d2 = 1 / (up * up) + 1 / (down * down);
+        const Vector15d grad = m.chain(m.dLambda(k));
+        for (int a = 0; a < 15; ++a) {
+          if (dofs[a] < 0) continue;
+          g[dofs[a]] += d1 * grad[a];
+          for (int b = 0; b < 15; ++b)
+            if (dofs[b] >= 0 && dofs[a] >= dofs[b]) entry(dofs[a], dofs[b]) += d2 * grad[a] * grad[b];
+        }
+      }
+    }
   }
 
   // sum_f mu (log(A_f / A_f0))^2 over D's triangles: keeps triangles from collapsing in M and D
@@ -300,6 +341,7 @@ class Solver {
           if (slot[a * kEdgeDofs + b] >= 0) h[slot[a * kEdgeDofs + b]] += K(a, b);
       }
     }
+    if (o_.principal) addPrincipalBarrier(g);
     if (o_.foldWeight > 0) {
       for (int f = 0; f < P_.numFaces(); ++f) {
         if (!upright_[f]) continue;

@@ -8,6 +8,7 @@
 #include <unordered_map>
 
 #include "flatfit/closest_point.h"
+#include "flatfit/triangle_map.h"
 
 namespace flatfit {
 namespace {
@@ -218,6 +219,33 @@ PatternValidity checkPattern(const MatrixX2d& U, const MatrixX3i& F) {
   return checkPatternOn(U, F, nullptr);
 }
 
+Eigen::VectorXd trianglePrincipalStrains(const MatrixX3d& V, const MatrixX2d& U, const MatrixX3i& F) {
+  Eigen::VectorXd strain(F.rows());
+  for (int f = 0; f < F.rows(); ++f) {
+    const TriangleMap m = triangleMap(V, U, F(f, 0), F(f, 1), F(f, 2));
+    strain[f] = m.valid ? std::max(std::abs(m.stretch(0) - 1), std::abs(m.stretch(1) - 1)) : HUGE_VAL;
+  }
+  return strain;
+}
+
+Eigen::VectorXd patternAreas(const MatrixX2d& U, const MatrixX3i& F) {
+  Eigen::VectorXd area(F.rows());
+  for (int f = 0; f < F.rows(); ++f) {
+    const Eigen::RowVector2d w1 = U.row(F(f, 1)) - U.row(F(f, 0)), w2 = U.row(F(f, 2)) - U.row(F(f, 0));
+    area[f] = 0.5 * std::abs(w1.x() * w2.y() - w1.y() * w2.x());
+  }
+  return area;
+}
+
+double Metrics::areaFractionOver(double limit) const {
+  const double total = patternArea.sum();
+  if (!(total > 0)) return 1;
+  double over = 0;
+  for (Eigen::Index f = 0; f < principalStrain.size(); ++f)
+    if (principalStrain[f] > limit) over += patternArea[f];
+  return over / total;
+}
+
 Metrics evaluateResult(const Patch& P, const ClosestPointQuery& onP, const MatrixX3d& V,
                        const MatrixX2d& U, const MatrixX3i& F) {
   if (U.rows() != V.rows())
@@ -239,6 +267,15 @@ Metrics evaluateResult(const Patch& P, const ClosestPointQuery& onP, const Matri
   if (m.numEdges > 0) {
     m.maxStrain = m.edgeStrain.maxCoeff(&m.maxStrainEdge);
     m.meanStrain = m.edgeStrain.mean();
+  }
+  m.principalStrain = trianglePrincipalStrains(V, U, F);
+  m.patternArea = patternAreas(U, F);
+  if (m.numFaces > 0) {
+    m.maxPrincipalStrain = m.principalStrain.maxCoeff(&m.maxPrincipalStrainFace);
+    double area = 0, weighted = 0;  // zero-area triangles (strain +inf) weigh nothing
+    for (int f = 0; f < m.numFaces; ++f)
+      if (m.patternArea[f] > 0) area += m.patternArea[f], weighted += m.patternArea[f] * m.principalStrain[f];
+    m.meanPrincipalStrain = area > 0 ? weighted / area : HUGE_VAL;
   }
   m.shape = shapeError(V, F, P, onP);
   m.boundaryGap = boundaryGapOn(P, V, t);  // t: the topology of (V, F), built once above

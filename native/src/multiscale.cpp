@@ -189,6 +189,7 @@ FitResult fitMultiscale(const Patch& P, const FitOptions& options, const Progres
   if (ro.threads == 0) ro.threads = threads;
   FitOptions direct = options;
   direct.method = "direct";
+  direct.strainMeasure = "edge";  // the levels relax edges (FitOptions::strainMeasure)
   if (mo.coarsePerturbations >= 0)
     direct.perturbations = options.maxStrain < mo.coarsePerturbationsBelow ? mo.coarsePerturbations : 0;
   // With perturbed candidates, one whose fit relaxes short of the limit is not fitted again with

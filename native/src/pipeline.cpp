@@ -265,6 +265,11 @@ FitResult winnerResult(const FitResult& reports, const Candidate& winner, int k,
   return r;
 }
 
+FitResult fitEdges(const Patch& P, const FitOptions& options, const ProgressCallback& callback,
+                   const ClosestPointQuery* target);
+void keepPrincipalStrain(const Patch& P, const FitOptions& options, const ProgressCallback& callback,
+                         const ClosestPointQuery* target, FitResult& r);
+
 }  // namespace
 
 std::string strainLimitRange() {
@@ -302,13 +307,32 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
     s << "the strain limit " << options.maxStrain << " is out of range: it must be " << strainLimitRange();
     throw std::invalid_argument(s.str());
   }
+  if (options.strainMeasure != "triangle" && options.strainMeasure != "edge")
+    throw std::invalid_argument("unknown strain measure '" + options.strainMeasure + "' (use 'triangle' or 'edge')");
+  FitOptions edges = options;
+  edges.strainMeasure = "edge";
+  const bool multiscale = options.method == "multiscale" ||
+                          (options.method == "auto" && P.numFaces() > options.multiscaleAboveFaces);
+  FitResult r = fitEdges(P, edges, callback, target);
+  r.strainMeasure = "edge";
+  if (options.method == "fl" || options.strainMeasure == "edge" || multiscale) return r;
+  keepPrincipalStrain(P, options, callback, target, r);
+  r.strainMeasure = "triangle";
+  return requireFinite(std::move(r));
+}
+
+namespace {
+
+// The paper's pipeline: every edge within the limit.
+FitResult fitEdges(const Patch& P, const FitOptions& options, const ProgressCallback& callback,
+                   const ClosestPointQuery* target) {
   if (options.method == "multiscale" ||
       (options.method == "auto" && P.numFaces() > options.multiscaleAboveFaces))
     return requireFinite(fitMultiscale(P, options, callback, target));
   if (options.method == "auto") {
     FitOptions direct = options;
     direct.method = "direct";
-    return fit(P, direct, callback, target);
+    return fitEdges(P, direct, callback, target);
   }
   if (options.method != "fl" && options.method != "direct")
     throw std::invalid_argument("unknown method '" + options.method +
@@ -497,6 +521,87 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
   result.seconds = secondsSince(start);
   return requireFinite(std::move(result));
 }
+
+// The principal strains of (V, U) with faces F, max over the triangles.
+double maxPrincipalStrain(const MatrixX3d& V, const MatrixX2d& U, const MatrixX3i& F) {
+  return F.rows() ? trianglePrincipalStrains(V, U, F).maxCoeff() : 0;
+}
+
+// The triangle measure's last steps on the result r of the edge pipeline (FitOptions::
+// strainMeasure): where a triangle is past the band of the constrained fitting, r is projected
+// onto it (principal_strain.h); where the projection cannot reach it and r has P's own
+// connectivity, the FL mesh (zero strain in every triangle) is the start instead. From there
+// the constrained fitting with the principal barrier moves M toward P within the limit. Throws
+// FitError (with the valid pair closest to the limit) where no start is within the limit.
+void keepPrincipalStrain(const Patch& P, const FitOptions& options, const ProgressCallback& callback,
+                         const ClosestPointQuery* target, FitResult& r) {
+  const Progress progress(callback);
+  const int threads = runThreads(options);
+  std::unique_ptr<ClosestPointQuery> own;
+  if (!target) own = std::make_unique<ClosestPointQuery>(P.V, P.F);
+  const ClosestPointQuery& onP = target ? *target : *own;
+  // The result's own patch: P where the connectivity is P's, else the remeshed M (its boundary
+  // vertices are P's, at P's positions).
+  const auto start = Clock::now();
+  const bool ownMesh = r.F.rows() == P.F.rows() && r.F == P.F;
+  const Patch R = ownMesh ? P : makePatch(r.V, r.F);
+  if (R.numVertices() != r.V.rows()) throw std::logic_error("keepPrincipalStrain: the result has unused vertices");
+  ConstrainedFitOptions co = options.constrainedFit;
+  co.maxStrain = options.maxStrain;
+  co.principal = true;
+  co.threads = threads;
+  const double band = (1 - co.margin) * options.maxStrain;
+  MatrixX3d V = r.V;
+  MatrixX2d U = r.U;
+  auto t0 = Clock::now();
+  if (!(maxPrincipalStrain(V, U, R.F) < band)) {
+    PrincipalStrainOptions po = options.principal;
+    po.maxStrain = options.maxStrain;
+    po.margin = std::max(po.margin, 2 * co.margin);  // strictly inside the fitting's band
+    const PrincipalStrainResult p = projectPrincipalStrain(V, U, R.F, R.topology.isBoundaryVertex, po, progress);
+    if (p.converged && checkPattern(p.U, R.F).valid()) {
+      V = p.V;
+      U = p.U;
+    } else if (ownMesh) {
+      FitOptions fl = options;
+      fl.method = "fl";
+      fl.strainMeasure = "edge";
+      try {
+        const FitResult flat = fitEdges(P, fl, callback, target);
+        V = flat.V;
+        U = flat.U;
+      } catch (const FitError&) {
+      }
+    }
+    r.stages.push_back(measure("principal_strain", p.iterations, secondsSince(t0), R, onP, V, U, threads));
+    r.stages.back().maxStrain = maxPrincipalStrain(V, U, R.F);
+    if (!(r.stages.back().maxStrain < band)) {
+      std::ostringstream s;
+      s << "could not bring every triangle within the strain limit of " << 100 * options.maxStrain
+        << " % in every direction (best " << 100 * p.maxStrain
+        << " %). Allow a larger strain, or cut the patch into smaller panels.";
+      FitResult best = r;
+      best.V = p.V;
+      best.U = p.U;
+      throw FitError(s.str(), std::make_shared<const FitResult>(std::move(best)));
+    }
+  }
+  if (co.stages > 0) {
+    t0 = Clock::now();
+    const ConstrainedFitResult c = fitWithinStrain(R, onP, V, U, co, progress.forCandidate(0, 1));
+    if (checkPattern(c.U, R.F).valid() && c.maxPrincipalStrain <= options.maxStrain) {
+      V = c.V;
+      U = c.U;
+    }
+    r.stages.push_back(measure("constrained_fit_principal", c.iterations, secondsSince(t0), R, onP, V, U, threads));
+    r.stages.back().maxStrain = maxPrincipalStrain(V, U, R.F);
+  }
+  r.V = V;
+  r.U = U;
+  r.seconds += secondsSince(start);
+}
+
+}  // namespace
 
 void tightenFit(const Patch& P, const ClosestPointQuery& onP, const FitOptions& options, const Progress& progress,
                 FitResult& r) {

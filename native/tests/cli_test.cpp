@@ -81,6 +81,24 @@ TEST(Cli, UsageErrorsExitTwoWithOneLineThatSaysWhatIsAllowed) {
   EXPECT_NE(help.output.find("--max-strain"), std::string::npos);
 }
 
+TEST(Cli, StrainMeasureIsReportedAndTheEdgeMeasureStaysAvailable) {
+  const std::string out = tempPath("measure.obj"), report = tempPath("measure.json");
+  for (const char* measure : {"triangle", "edge"}) {
+    const CliRun r = runCli("fit " + test::samplePath("animal_spot_side.obj") + " -o " + out +
+                            " -q --perturbations 0 --max-strain 0.05 --strain-measure " + measure + " --report " + report);
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_NE(r.output.find("in triangles"), std::string::npos) << r.output;
+    std::stringstream json;
+    json << std::ifstream(report).rdbuf();
+    EXPECT_NE(json.str().find(std::string("\"strain_measure\": \"") + measure + "\""), std::string::npos);
+    EXPECT_NE(json.str().find("\"area_fraction_over_limit\""), std::string::npos);
+    EXPECT_NE(json.str().find("\"principal_strain\""), std::string::npos);
+  }
+  const CliRun bad = runCli("fit " + test::samplePath("animal_spot_side.obj") + " -o " + out + " --strain-measure cloth");
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.output.find("--strain-measure: cloth not in {triangle,edge}"), std::string::npos) << bad.output;
+}
+
 TEST(Cli, StrainLimitAsAPercentage) {
   const std::string out = tempPath("percent.obj"), report = tempPath("percent.json");
   const CliRun r = runCli("fit " + test::samplePath("dev_half_cylinder_cgal.obj") + " -o " + out +

@@ -73,6 +73,29 @@ TEST(ConstrainedFit, LeavesADevelopableInputOnP) {
   EXPECT_TRUE(m.pattern.valid());
 }
 
+// With the principal barrier every triangle, not only every edge, stays inside the limit all the
+// way, and the fit still moves toward P (from the FL mesh: zero strain in every triangle).
+TEST(ConstrainedFit, PrincipalBarrierKeepsEveryTriangleWithinTheLimit) {
+  const Patch P = test::loadSample("animal_spot_side.obj");
+  const ClosestPointQuery onP(P.V, P.F);
+  const FitResult fl = flMesh(P);
+  ConstrainedFitOptions o;
+  o.maxStrain = 0.01;
+  const ConstrainedFitResult edges = fitWithinStrain(P, onP, fl.V, fl.U, o);
+  o.principal = true;
+  const ConstrainedFitResult r = fitWithinStrain(P, onP, fl.V, fl.U, o);
+  const Metrics before = evaluateResult(P, onP, fl.V, fl.U, P.F);
+  const Metrics after = evaluateResult(P, onP, r.V, r.U, P.F);
+  const Metrics edgesOnly = evaluateResult(P, onP, edges.V, edges.U, P.F);
+  EXPECT_LT(after.maxPrincipalStrain, (1 - o.margin) * o.maxStrain);
+  EXPECT_EQ(after.maxPrincipalStrain, r.maxPrincipalStrain);
+  EXPECT_LT(after.shape.meanOverDiagonal, 0.5 * before.shape.meanOverDiagonal);
+  EXPECT_TRUE(after.pattern.valid());
+  for (int b : P.topology.boundaryLoop) EXPECT_EQ(r.V.row(b), P.V.row(b));
+  // The edge barrier alone lets triangles past the limit that the principal one keeps within.
+  EXPECT_GT(edgesOnly.maxPrincipalStrain, o.maxStrain);
+}
+
 TEST(ConstrainedFit, RefusesAStartOutsideTheLimit) {
   const Patch P = test::loadSample("animal_spot_side.obj");
   const ClosestPointQuery onP(P.V, P.F);

@@ -17,6 +17,7 @@ void expectPromisesKept(const Patch& P, const FitResult& r, double limit) {
   const ClosestPointQuery onP(P.V, P.F);
   const Metrics m = evaluateResult(P, onP, r.V, r.U, r.F);
   EXPECT_LE(m.maxStrain, limit + 1e-6);
+  if (r.strainMeasure == "triangle") EXPECT_LE(m.maxPrincipalStrain, limit + 1e-6);
   EXPECT_LE(m.boundaryGapOverDiagonal, 1e-9);
   for (int b : P.topology.boundaryLoop) EXPECT_EQ(r.V.row(b), P.V.row(b));
   EXPECT_TRUE(m.pattern.valid()) << m.pattern.flipped << " flipped, overlaps " << m.pattern.overlaps;
@@ -43,6 +44,36 @@ TEST_P(PipelineLimits, DirectFitKeepsItsPromisesAndBeatsTheFlBaseline) {
 
 INSTANTIATE_TEST_SUITE_P(Limits, PipelineLimits, ::testing::Values(0.01, 0.05, 0.10));
 
+// The default promise is per triangle, in every direction, recomputed from the output: on a
+// doubly curved patch at 1 % the paper's edge measure leaves triangles past the limit that the
+// default keeps within it, on P's own vertices and faces, with E still below the FL mesh's.
+TEST(Pipeline, TheLimitHoldsInEveryTriangleByDefault) {
+  const Patch P = test::loadSample("animal_spot_side.obj");
+  const ClosestPointQuery onP(P.V, P.F);
+  FitOptions o;
+  o.maxStrain = 0.01;
+  o.perturbations = 2;
+  const FitResult r = fit(P, o);
+  EXPECT_EQ(r.strainMeasure, "triangle");
+  EXPECT_EQ(r.F, P.F);
+  expectPromisesKept(P, r, o.maxStrain);
+  const Metrics m = evaluateResult(P, onP, r.V, r.U, r.F);
+  EXPECT_LE(m.maxPrincipalStrain, o.maxStrain);
+  EXPECT_EQ(m.areaFractionOver(o.maxStrain), 0.0);
+  o.strainMeasure = "edge";
+  const FitResult edges = fit(P, o);
+  EXPECT_EQ(edges.strainMeasure, "edge");
+  const Metrics e = evaluateResult(P, onP, edges.V, edges.U, edges.F);
+  EXPECT_LE(e.maxStrain, o.maxStrain);
+  EXPECT_GT(e.maxPrincipalStrain, o.maxStrain);
+  FitOptions fl;
+  fl.method = "fl";
+  const FitResult base = fit(P, fl);
+  EXPECT_LT(m.shape.meanOverDiagonal, evaluateResult(P, onP, base.V, base.U, base.F).shape.meanOverDiagonal);
+  o.strainMeasure = "cloth";
+  EXPECT_THROW(fit(P, o), std::invalid_argument);
+}
+
 TEST(Pipeline, DevelopableInputComesBackUnchanged) {
   const Patch P = test::loadSample("dev_half_cylinder_cgal.obj");
   FitOptions o;
@@ -56,6 +87,7 @@ TEST(Pipeline, DevelopableInputComesBackUnchanged) {
 TEST(Pipeline, TightenFitOnARelaxedFitIsTheFullFit) {
   const Patch P = test::loadSample("animal_spot_side.obj");
   FitOptions o;
+  o.strainMeasure = "edge";  // the paper's pipeline, as it is
   o.perturbations = 2;
   const FitResult full = fit(P, o);
   ASSERT_EQ(full.stages.back().name, "constrained_fit");
@@ -79,6 +111,7 @@ TEST(Pipeline, TighteningAheadIsTheCallersTightenFit) {
   const Patch P = test::loadSample("animal_spot_side.obj");
   const ClosestPointQuery onP(P.V, P.F);
   FitOptions o;
+  o.strainMeasure = "edge";  // the paper's pipeline, as it is
   o.perturbations = 2;
   FitOptions relaxedOnly = o;
   relaxedOnly.constrainedFit.stages = 0;
@@ -148,6 +181,7 @@ TEST(Pipeline, WhereEveryFitMissesTheLimitTheFlMeshIsTheResult) {
   FitOptions o;
   o.maxStrain = 0.01;
   o.perturbations = 2;
+  o.strainMeasure = "edge";  // the paper's pipeline, as it is
   o.relax.maxIterations = 0;
   o.constrainedFit.stages = 0;
   const FitResult r = fit(P, o);

@@ -74,6 +74,12 @@ struct ConstrainedFitOptions {
   double foldWeight = 1;            // nu of the fold barrier
   double contactWeight = 1;         // kappa of D's boundary contact barrier (boundary_contact.h)
   int threads = 1;                  // threads for the closest-point queries
+  // Also keep every triangle's principal strains (metrics.h) below (1 - margin) s, by the
+  // barrier sum_f sum_k -log(hi^2 - lambda_fk) - log(lambda_fk - lo^2) on the eigenvalues
+  // lambda_fk of J_f^T J_f (triangle_map.h; hi, lo = 1 +- (1 - margin) s): a symmetric function
+  // of the eigenvalues, hence smooth where they meet, and (lambda - 1)^2 / (4 s_b^2) near 1 like
+  // the edges' barrier. The input must then be within that band too.
+  bool principal = false;
 };
 
 struct ConstrainedFitResult {
@@ -83,6 +89,7 @@ struct ConstrainedFitResult {
   double initialFit = 0;      // f(M0)
   double fit = 0;             // f(M) with the last closest points
   double maxStrain = 0;       // over all edges, < (1 - margin) s
+  double maxPrincipalStrain = 0;  // over all triangles (< (1 - margin) s with `principal`)
   std::string stopReason;     // "done", "no_freedom", "stalled"
 };
 

@@ -27,6 +27,15 @@ class ClosestPointQuery;
 // Per-edge strain | |v_i - v_j| / |u_i - u_j| - 1 |; +inf where the pattern edge has zero length.
 Eigen::VectorXd edgeStrains(const MatrixX3d& V, const MatrixX2d& U, const MatrixX2i& edges);
 
+// Principal strain of each triangle: the singular values s1 >= s2 of the linear map J from its
+// pattern triangle to its 3D triangle (3x2, J = [x1-x0, x2-x0] [u1-u0, u2-u0]^-1) give
+// max(|s1 - 1|, |s2 - 1|), the most the cloth is stretched or compressed in any direction
+// inside it; +inf where the pattern triangle has zero area. Bounds every edge's strain.
+Eigen::VectorXd trianglePrincipalStrains(const MatrixX3d& V, const MatrixX2d& U, const MatrixX3i& F);
+
+// Unsigned area of each pattern triangle.
+Eigen::VectorXd patternAreas(const MatrixX2d& U, const MatrixX3i& F);
+
 // Per-vertex maximum of its edges' strains (for strain colours).
 Eigen::VectorXd vertexMaxStrain(const Eigen::VectorXd& strains, const MatrixX2i& edges, int numVertices);
 
@@ -82,6 +91,13 @@ struct Metrics {
   int numVertices = 0, numFaces = 0, numEdges = 0;
   Eigen::VectorXd edgeStrain;    // #E, in the order of `edges`
   MatrixX2i edges;               // #E by 2
+  // Principal strains (trianglePrincipalStrains): max, pattern-area-weighted mean, and per face.
+  double maxPrincipalStrain = 0, meanPrincipalStrain = 0;
+  int maxPrincipalStrainFace = -1;
+  Eigen::VectorXd principalStrain;  // #F
+  Eigen::VectorXd patternArea;      // #F
+  // Fraction of the pattern's area whose principal strain exceeds `limit`.
+  double areaFractionOver(double limit) const;
 };
 
 // All metrics of a result (V, U, F) against P. Throws MeshError when (V, F) is not a valid

@@ -36,6 +36,7 @@
 #include "flatfit/mesh.h"
 #include "flatfit/multiscale.h"
 #include "flatfit/perturb.h"
+#include "flatfit/principal_strain.h"
 #include "flatfit/progress.h"
 #include "flatfit/relax.h"
 
@@ -63,7 +64,17 @@ struct FitOptions {
   // of several faces each, and failed to give a valid dual on 7k-face samples (measured).
   int multiscaleAboveFaces = 20000;
   MultiscaleOptions multiscale;   // method "multiscale": coarsening, levels, gap filling
-  double maxStrain = 0.05;        // s: strain limit over all edges (0.05 = 5 %), method "direct"
+  double maxStrain = 0.05;        // s: the strain limit (0.05 = 5 %)
+  // What the limit bounds: "triangle" (the default), every triangle's principal strains
+  // (metrics.h), so the cloth is within s in every direction; "edge", every edge's strain (the
+  // paper's measure, which a sliver triangle can keep while stretched far more inside). With
+  // "triangle" the result of the paper's pipeline is then projected onto the limit
+  // (principal_strain.h) and fitted toward P again within it (constrained_fit.h, principal).
+  // Method multiscale keeps the edge measure (FitResult::strainMeasure says which was kept):
+  // its refinement levels relax edges, and projecting a 100k-face result afterwards took
+  // minutes without reaching the limit.
+  std::string strainMeasure = "triangle";
+  PrincipalStrainOptions principal;  // the projection; its maxStrain is set from `maxStrain`
   FlMeshOptions flMesh;           // FL-mesh processing
   int flFinishIterations = 100;   // relaxation steps that finish a stalled FL mesh (0: none)
   LayoutOptions layout;           // planar layout of the FL mesh
@@ -116,6 +127,7 @@ struct FitResult {
   MatrixX3d V;                      // M, #V by 3 (rows follow P.V)
   MatrixX2d U;                      // D, #V by 2, true scale
   MatrixX3i F;                      // P.F
+  std::string strainMeasure;        // what the limit was kept on: "triangle" or "edge"
   std::vector<StageReport> stages;  // of the winning candidate, in execution order
   std::vector<CandidateReport> candidates;  // method "direct": every candidate, by index
   int bestCandidate = 0;            // index of the winner

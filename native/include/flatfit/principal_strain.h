@@ -1,0 +1,55 @@
+// Principal-strain projection: the step that turns a result whose edges keep the strain limit
+// into one whose triangles do (an addition to the paper, whose measure is the edge's).
+//
+// An edge bound does not bound the cloth: a sliver of D can keep its three edge lengths within
+// s while the linear map J_f from its pattern triangle to its 3D triangle stretches it many
+// times over in one direction (metrics.h: trianglePrincipalStrains). This stage moves M's
+// interior vertices and all of D until every triangle's singular values s1 >= s2 of J_f lie in
+// [1 - s_b, 1 + s_b], s_b = (1 - margin) s, by Gauss-Newton on the residuals
+//
+//   r_fk = s_k(J_f) - clamp(s_k(J_f), 1 - s_b, 1 + s_b),   J_f = [x1-x0, x2-x0] [u1-u0, u2-u0]^-1,
+//
+// which vanish exactly on the feasible set, so the minimiser it reaches from an infeasible
+// start is a feasible pair near it: within the band nothing moves (the fit's closeness to P is
+// kept where it was already valid). d s_k / d J = J q_k q_k^T / s_k (q_k the eigenvector of
+// J^T J), and J's derivatives follow from d(W^-1) = -W^-1 dW W^-1. Levenberg-Marquardt damping,
+// sparse LDL^T, and a backtracking line search that rejects any step that flips or collapses a
+// triangle of D, turns a triangle of M over, or makes D's outline cross itself.
+// M's boundary (the `fixed` vertices) does not move, so the boundary stays P's, bitwise.
+// Cost per iteration: O(F) assembly, one sparse LDL^T of size 3 V_free + 2 V.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "flatfit/mesh.h"
+#include "flatfit/progress.h"
+
+namespace flatfit {
+
+struct PrincipalStrainOptions {
+  double maxStrain = 0.05;  // s
+  double margin = 0.02;     // every triangle ends within (1 - margin) s
+  int maxIterations = 100;  // Gauss-Newton steps at most
+  double target = 0.9;      // the residuals aim at target * s: triangles near the limit resist too
+};
+
+struct PrincipalStrainResult {
+  MatrixX3d V;                  // M; fixed rows bitwise equal to the input's
+  MatrixX2d U;                  // D; every triangle oriented as in the input
+  int iterations = 0;           // accepted steps
+  double initialMaxStrain = 0;  // max principal strain of the input
+  double maxStrain = 0;         // max principal strain of the output
+  bool converged = false;       // every triangle within (1 - margin) s
+  std::string stopReason;       // "within", "stalled", "iterations"
+};
+
+// V, U: a result with D's triangles consistently oriented (all counter-clockwise or all
+// clockwise) and no zero-area triangle; `fixed`: #V flags of the vertices of M that stay.
+// Throws std::invalid_argument when the shapes disagree or D has a zero-area triangle.
+PrincipalStrainResult projectPrincipalStrain(const MatrixX3d& V, const MatrixX2d& U, const MatrixX3i& F,
+                                             const std::vector<char>& fixed,
+                                             const PrincipalStrainOptions& options = {},
+                                             const Progress& progress = {});
+
+}  // namespace flatfit

@@ -1,0 +1,241 @@
+#include "flatfit/principal_strain.h"
+
+#include <Eigen/Geometry>
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <stdexcept>
+#include <vector>
+
+#include "flatfit/metrics.h"
+#include "flatfit/triangle_map.h"
+
+namespace flatfit {
+namespace {
+
+// The residuals r_k = s_k - clamp(s_k, lo, hi) of triangle f's principal stretches s_k and,
+// where `grad`, their gradients with respect to the triangle's 15 coordinates.
+struct FaceResidual {
+  double r[2] = {0, 0};
+  Vector15d g[2];
+};
+
+FaceResidual faceResidual(const MatrixX3d& V, const MatrixX2d& U, const MatrixX3i& F, int f, double lo,
+                          double hi, bool grad) {
+  FaceResidual out;
+  const TriangleMap m = triangleMap(V, U, F(f, 0), F(f, 1), F(f, 2));
+  for (int k = 0; k < 2; ++k) {
+    const double s = m.stretch(k);
+    out.r[k] = s - std::clamp(s, lo, hi);
+    out.g[k].setZero();
+    if (grad && out.r[k] != 0 && s > 1e-12) out.g[k] = m.chain(m.dLambda(k) / (2 * s));  // d s = d lambda / 2 s
+  }
+  return out;
+}
+
+double signedArea2(const MatrixX2d& U, const MatrixX3i& F, int f) {
+  const Eigen::Vector2d a = U.row(F(f, 1)) - U.row(F(f, 0)), b = U.row(F(f, 2)) - U.row(F(f, 0));
+  return a.x() * b.y() - a.y() * b.x();
+}
+
+Eigen::Vector3d faceNormal(const MatrixX3d& V, const MatrixX3i& F, int f) {
+  return (V.row(F(f, 1)) - V.row(F(f, 0))).cross(V.row(F(f, 2)) - V.row(F(f, 0))).transpose();
+}
+
+class Projector {
+ public:
+  Projector(const MatrixX3d& V, const MatrixX2d& U, const MatrixX3i& F, const std::vector<char>& fixed,
+            const PrincipalStrainOptions& o)
+      : V_(V), U_(U), F_(F), o_(o) {
+    const double band = o.target * o.maxStrain;
+    lo_ = 1 - band;
+    hi_ = 1 + band;
+    accept_ = (1 - o.margin) * o.maxStrain;
+    weight_.assign(F.rows(), 1.0);
+    free3_.assign(V.rows(), -1);
+    int n3 = 0;
+    for (Eigen::Index v = 0; v < V.rows(); ++v)
+      if (!fixed[v]) free3_[v] = 3 * n3++;
+    base2_ = 3 * n3;
+    numDofs_ = base2_ + 2 * static_cast<int>(U.rows());
+    loop_ = buildTopology(static_cast<int>(V.rows()), F).boundaryLoop;
+    sign_.resize(F.rows());
+    minArea_.resize(F.rows());
+    for (int f = 0; f < F.rows(); ++f) {
+      const double a = signedArea2(U, F, f);
+      if (!(std::abs(a) > 0))
+        throw std::invalid_argument("projectPrincipalStrain: pattern triangle " + std::to_string(f) +
+                                    " has zero area");
+      sign_[f] = a < 0 ? -1 : 1;
+      minArea_[f] = 1e-3 * std::abs(a);
+    }
+  }
+
+  PrincipalStrainResult run(const Progress& progress) {
+    PrincipalStrainResult r;
+    r.initialMaxStrain = maxStrain(V_, U_);
+    double value = objective(V_, U_);
+    r.stopReason = "iterations";
+    for (int it = 0; it < o_.maxIterations; ++it) {
+      if (maxStrain(V_, U_) <= accept_) {
+        r.converged = true;
+        r.stopReason = "within";
+        break;
+      }
+      progress.report("principal_strain", static_cast<double>(it) / o_.maxIterations);
+      // Triangles still past the limit weigh twice as much in the next step: where the residuals
+      // of a tight limit conflict, the least-squares compromise moves off the hard bound.
+      const Eigen::VectorXd strain = trianglePrincipalStrains(V_, U_, F_);
+      bool reweighted = false;
+      for (int f = 0; f < F_.rows(); ++f)
+        if (strain[f] > accept_ && weight_[f] < 1e6) weight_[f] *= 2, reweighted = true;
+      if (reweighted) value = objective(V_, U_);
+      const double next = step(value);
+      if (!(next < value)) {
+        r.stopReason = "stalled";
+        break;
+      }
+      value = next;
+      ++r.iterations;
+    }
+    r.maxStrain = maxStrain(V_, U_);
+    r.converged = r.maxStrain <= accept_;
+    if (r.converged) r.stopReason = "within";
+    r.V = V_;
+    r.U = U_;
+    return r;
+  }
+
+ private:
+  double maxStrain(const MatrixX3d& V, const MatrixX2d& U) const {
+    const Eigen::VectorXd s = trianglePrincipalStrains(V, U, F_);
+    return s.size() ? s.maxCoeff() : 0;
+  }
+
+  // Half the sum of squared residuals; +inf where a guard fails.
+  double objective(const MatrixX3d& V, const MatrixX2d& U) const {
+    double sum = 0;
+    for (int f = 0; f < F_.rows(); ++f) {
+      if (!(sign_[f] * signedArea2(U, F_, f) > minArea_[f])) return HUGE_VAL;
+      const FaceResidual fr = faceResidual(V, U, F_, f, lo_, hi_, false);
+      sum += 0.5 * weight_[f] * (fr.r[0] * fr.r[0] + fr.r[1] * fr.r[1]);
+    }
+    return sum;
+  }
+
+  std::array<int, 15> faceDofs(int f) const {
+    std::array<int, 15> d{};
+    for (int k = 0; k < 3; ++k) {
+      const int v = F_(f, k);
+      for (int i = 0; i < 3; ++i) d[3 * k + i] = free3_[v] < 0 ? -1 : free3_[v] + i;
+      for (int i = 0; i < 2; ++i) d[9 + 2 * k + i] = base2_ + 2 * v + i;
+    }
+    return d;
+  }
+
+  // One damped Gauss-Newton step with line search; returns the new objective (>= `before` when
+  // no step was accepted, and then nothing moved).
+  double step(double before) {
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(numDofs_);
+    std::vector<Eigen::Triplet<double>> triplets;
+    Eigen::VectorXd diag = Eigen::VectorXd::Zero(numDofs_);
+    for (int f = 0; f < F_.rows(); ++f) {
+      const FaceResidual fr = faceResidual(V_, U_, F_, f, lo_, hi_, true);
+      if (fr.r[0] == 0 && fr.r[1] == 0) continue;
+      const auto dofs = faceDofs(f);
+      for (int k = 0; k < 2; ++k) {
+        if (fr.r[k] == 0) continue;
+        for (int a = 0; a < 15; ++a) {
+          if (dofs[a] < 0) continue;
+          g[dofs[a]] += weight_[f] * fr.r[k] * fr.g[k][a];
+          for (int b = 0; b < 15; ++b)
+            if (dofs[b] >= 0 && dofs[b] <= dofs[a]) {
+              const double h = weight_[f] * fr.g[k][a] * fr.g[k][b];
+              if (dofs[a] == dofs[b]) diag[dofs[a]] += h;
+              else triplets.emplace_back(dofs[a], dofs[b], h);
+            }
+        }
+      }
+    }
+    double meanDiag = 0;
+    int active = 0;
+    for (int i = 0; i < numDofs_; ++i)
+      if (diag[i] > 0) meanDiag += diag[i], ++active;
+    if (active == 0) return before;
+    meanDiag /= active;
+    const std::size_t offDiagonal = triplets.size();
+    for (int attempt = 0; attempt < 6; ++attempt) {
+      triplets.resize(offDiagonal);
+      for (int i = 0; i < numDofs_; ++i) triplets.emplace_back(i, i, diag[i] * (1 + damping_) + 1e-6 * damping_ * meanDiag);
+      Eigen::SparseMatrix<double> H(numDofs_, numDofs_);
+      H.setFromTriplets(triplets.begin(), triplets.end());
+      Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt(H);
+      if (ldlt.info() == Eigen::Success) {
+        const Eigen::VectorXd dx = -ldlt.solve(g);
+        const double value = lineSearch(dx, g.dot(dx), before);
+        if (value < before) return value;
+      }
+      damping_ *= 10;
+    }
+    return before;
+  }
+
+  double lineSearch(const Eigen::VectorXd& dx, double slope, double before) {
+    if (!(slope < 0)) return before;
+    double alpha = 1;
+    for (int k = 0; k < 30; ++k, alpha *= 0.5) {
+      MatrixX3d V = V_;
+      MatrixX2d U = U_;
+      for (Eigen::Index v = 0; v < V.rows(); ++v) {
+        if (free3_[v] >= 0)
+          for (int i = 0; i < 3; ++i) V(v, i) += alpha * dx[free3_[v] + i];
+        for (int i = 0; i < 2; ++i) U(v, i) += alpha * dx[base2_ + 2 * v + i];
+      }
+      const double value = objective(V, U);
+      if (!(value < before + 1e-4 * alpha * slope) || !keepsFacing(V) || polygonSelfIntersects(U, loop_))
+        continue;
+      V_ = std::move(V);
+      U_ = std::move(U);
+      damping_ = alpha == 1 ? std::max(damping_ / 3, 1e-9) : std::min(damping_ * 3, 1e6);
+      return value;
+    }
+    return before;
+  }
+
+  // No triangle of M turns over within the step.
+  bool keepsFacing(const MatrixX3d& V) const {
+    for (int f = 0; f < F_.rows(); ++f)
+      if (!(faceNormal(V, F_, f).dot(faceNormal(V_, F_, f)) > 0)) return false;
+    return true;
+  }
+
+  MatrixX3d V_;
+  MatrixX2d U_;
+  const MatrixX3i& F_;
+  PrincipalStrainOptions o_;
+  double lo_ = 0, hi_ = 0, accept_ = 0;
+  std::vector<int> free3_;
+  int base2_ = 0, numDofs_ = 0;
+  std::vector<int> loop_;
+  std::vector<int> sign_;
+  std::vector<double> minArea_;
+  std::vector<double> weight_;  // per triangle
+  double damping_ = 1e-3;
+};
+
+}  // namespace
+
+PrincipalStrainResult projectPrincipalStrain(const MatrixX3d& V, const MatrixX2d& U, const MatrixX3i& F,
+                                             const std::vector<char>& fixed,
+                                             const PrincipalStrainOptions& options,
+                                             const Progress& progress) {
+  if (U.rows() != V.rows() || static_cast<Eigen::Index>(fixed.size()) != V.rows())
+    throw std::invalid_argument("projectPrincipalStrain: V, U and fixed need one row per vertex");
+  if (!(options.maxStrain > 0) || !(options.margin > 0 && options.margin < 1))
+    throw std::invalid_argument("projectPrincipalStrain: the strain limit must be > 0 and the margin in (0, 1)");
+  Projector projector(V, U, F, fixed, options);
+  return projector.run(progress);
+}
+
+}  // namespace flatfit
