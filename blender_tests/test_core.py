@@ -127,7 +127,7 @@ def test_fit_options_defaults_and_validation():
                                   "w1": 0.01, "w2": 1.0, "bending": 0.0, "perturbations": 10,
                                   "seed": 1, "perturb_magnitude": 0.03, "anchors": 0, "threads": 0,
                                   "constrained_stages": 4, "remesh_levels": 0,
-                                  "inflation_levels": 0}
+                                  "inflation_levels": 0, "strain_measure": "triangle"}
     assert core.fit_options(method="fl", fit_max_steps=50)["fit_max_steps"] == 50
     assert core.fit_options(w1=0, w2=0, bending=0)["w1"] == 0.0
     bad = [dict(method="lscm"), dict(max_strain=0), dict(max_strain=-0.1), dict(max_strain=5.0),
@@ -176,7 +176,9 @@ def test_fit_patch_direct_meets_limit():
     assert r.metrics["max_strain"] <= 0.03 + 1e-9 and r.max_strain == 0.03
     assert r.vertex_strain.shape == (len(V),) and r.vertex_distance.shape == (len(V),)
     names = [s["name"] for s in r.stages]
-    assert "relax" in names and names[-1] in {"relax", "constrained_fit"}
+    assert "relax" in names and names[-1] in {"relax", "constrained_fit", "principal_strain",
+                                              "constrained_fit_principal"}
+    assert r.strain_measure == "triangle" and r.metrics["max_principal_strain"] <= 0.03 + 1e-9
     assert calls and all(isinstance(c[0], str) for c in calls)
     assert "max strain" in r.summary()
     # The metrics of the result, recomputed through result_metrics, agree.

@@ -63,6 +63,22 @@ def edge_strain(V, U, edges):
     return np.abs(lv / lu - 1.0)
 
 
+def triangles(me):
+    me.calc_loop_triangles()
+    t = np.empty(3 * len(me.loop_triangles), dtype=np.int64)
+    me.loop_triangles.foreach_get("vertices", t)
+    return t.reshape(-1, 3)
+
+
+def principal_strain(V, U, tris):
+    """Per triangle: max |s_k - 1| over the singular values of the map from its pattern triangle
+    to its 3D triangle (docs/metrics.md), recomputed here from the mesh and its UV map."""
+    X = np.stack([V[tris[:, 1]] - V[tris[:, 0]], V[tris[:, 2]] - V[tris[:, 0]]], axis=2)  # T,3,2
+    W = np.stack([U[tris[:, 1]] - U[tris[:, 0]], U[tris[:, 2]] - U[tris[:, 0]]], axis=2)  # T,2,2
+    s = np.linalg.svd(X @ np.linalg.inv(W), compute_uv=False)
+    return np.abs(s - 1.0).max(axis=1)
+
+
 def vertex_max(values, edges, n):
     out = np.zeros(n)
     np.maximum.at(out, edges[:, 0], values)
@@ -164,8 +180,15 @@ def check_written(obj, before_world, limit=None):
     if limit is not None:
         assert fit.max_strain <= limit + 1e-6
         assert fit.strain_limit == pytest.approx(limit)
-    per_vertex = vertex_max(strain, tri_edges, len(me.vertices))
-    assert np.allclose(attribute_values(me.attributes["flatfit_strain"]), per_vertex, atol=1e-6)
+    tris = triangles(me)
+    principal = principal_strain(V, U, tris)
+    assert abs(principal.max() - fit.max_principal_strain) <= 1e-5, (principal.max(), fit.max_principal_strain)
+    if limit is not None and fit.method == "direct" and fit.strain_measure == "triangle":
+        assert principal.max() <= limit + 1e-5  # the promise, in every triangle
+    per_vertex = np.zeros(len(me.vertices))
+    for k in range(3):
+        np.maximum.at(per_vertex, tris[:, k], principal)
+    assert np.allclose(attribute_values(me.attributes["flatfit_strain"]), per_vertex, atol=1e-5)
 
     # The boundary stays exactly where it was (world positions, bit for bit).
     b = boundary_vertices(me)

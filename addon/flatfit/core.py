@@ -225,6 +225,7 @@ class FitResult:
     angle_residual: float  # max |2 pi - angle sum| of the FL stage (rad)
     method: str
     max_strain: float  # the strain limit asked for (fraction)
+    strain_measure: str = "triangle"  # what the limit was kept on: "triangle" or "edge"
 
     @property
     def vertex_strain(self) -> np.ndarray:
@@ -258,13 +259,16 @@ def fit_options(method: str = "direct", max_strain: float = 0.05, fit_tolerance:
                 fit_max_steps: int | None = None, perturbations: int = 10, seed: int = 1,
                 perturb_magnitude: float = 0.03, anchors: int = 0, threads: int = 0,
                 constrained_stages: int = 4, remesh_levels: int = 0,
-                inflation_levels: int = 0) -> dict:
+                inflation_levels: int = 0, strain_measure: str = "triangle") -> dict:
     """The native options dict, validated (ValueError with the allowed range). Strains are
     fractions (0.05 = 5 %). constrained_stages: barrier stages of the final strain-constrained
     fitting (0 = none); remesh_levels / inflation_levels: the optional multiscale refinement
-    steps at levels 1..N (0 = off)."""
+    steps at levels 1..N (0 = off); strain_measure: what the limit bounds, "triangle" (every
+    triangle's principal strains) or "edge" (every edge, the paper's measure)."""
     if method not in FIT_METHODS:
         raise ValueError(f"method must be one of {FIT_METHODS}, got {method!r}")
+    if strain_measure not in ("triangle", "edge"):
+        raise ValueError(f"strain_measure must be 'triangle' or 'edge', got {strain_measure!r}")
     options = {
         "method": method,
         "max_strain": strain_limit(max_strain),
@@ -283,6 +287,7 @@ def fit_options(method: str = "direct", max_strain: float = 0.05, fit_tolerance:
     options["constrained_stages"] = _whole("constrained_stages", constrained_stages, minimum=0)
     options["remesh_levels"] = _whole("remesh_levels", remesh_levels, minimum=0)
     options["inflation_levels"] = _whole("inflation_levels", inflation_levels, minimum=0)
+    options["strain_measure"] = strain_measure
     return options
 
 
@@ -372,6 +377,7 @@ def _fit_result(out, options) -> "FitResult":
         angle_residual=float(out["angle_residual"]),
         method=options["method"],
         max_strain=options["max_strain"],
+        strain_measure=str(out.get("strain_measure", "edge")),
     )
 
 
@@ -489,8 +495,10 @@ def combine_metrics(parts, num_vertices: int, diagonal: float) -> dict:
     out = {"max_strain": 0.0, "mean_strain": 0.0, "shape_error": 0.0,
            "shape_error_over_diagonal": 0.0, "max_distance_m_to_p": 0.0,
            "max_distance_p_to_m": 0.0, "boundary_gap": 0.0, "flipped": 0, "degenerate": 0,
-           "overlaps": False}
+           "overlaps": False, "max_principal_strain": 0.0}
     strain = np.zeros(num_vertices)
+    principal = np.zeros(num_vertices)
+    face_strain, face_area = [], []
     distance = np.zeros(num_vertices)
     edges = area = 0.0
     for rows, m, a in parts:
@@ -499,8 +507,12 @@ def combine_metrics(parts, num_vertices: int, diagonal: float) -> dict:
         edges += ne
         out["shape_error"] += m["shape_error"] * a
         area += a
-        for key in ("max_strain", "max_distance_m_to_p", "max_distance_p_to_m", "boundary_gap"):
+        for key in ("max_strain", "max_distance_m_to_p", "max_distance_p_to_m", "boundary_gap",
+                    "max_principal_strain"):
             out[key] = max(out[key], float(m[key]))
+        face_strain.append(np.asarray(m["principal_strain"], dtype=np.float64).reshape(-1))
+        face_area.append(np.asarray(m["pattern_area"], dtype=np.float64).reshape(-1))
+        np.maximum.at(principal, rows, np.asarray(m["vertex_principal_strain"], dtype=np.float64).reshape(-1))
         out["flipped"] += int(m["flipped"])
         out["degenerate"] += int(m["degenerate"])
         out["overlaps"] = bool(out["overlaps"] or m["overlaps"])
@@ -510,9 +522,21 @@ def combine_metrics(parts, num_vertices: int, diagonal: float) -> dict:
     out["shape_error"] = out["shape_error"] / area if area else 0.0
     out["shape_error_over_diagonal"] = out["shape_error"] / diagonal if diagonal > 0 else 0.0
     out["vertex_strain"] = strain
+    out["vertex_principal_strain"] = principal
+    out["principal_strain"] = np.concatenate(face_strain) if face_strain else np.zeros(0)
+    out["pattern_area"] = np.concatenate(face_area) if face_area else np.zeros(0)
     out["vertex_distance"] = distance
     out["num_patches"] = len(parts)
     return out
+
+
+def area_fraction_over(metrics: dict, limit: float) -> float:
+    """The fraction of the pattern's area whose triangles' principal strain exceeds `limit`
+    (metrics: of result_metrics, a fit or combine_metrics)."""
+    strain = np.asarray(metrics["principal_strain"], dtype=np.float64).reshape(-1)
+    area = np.asarray(metrics["pattern_area"], dtype=np.float64).reshape(-1)
+    total = float(area.sum())
+    return float(area[strain > limit].sum()) / total if total > 0 else 1.0
 
 
 def _diagonal(V, F) -> float:

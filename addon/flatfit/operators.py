@@ -565,7 +565,7 @@ class FitOperatorBase:
         stored = core.mesh_metrics(job.V, job.F, patch_list, core.world_from_local(local, matrix),
                                    stored_uv)
         limit = job.fit_kwargs["max_strain"]  # Fit's limit; FL's colour scale
-        strain = stored["vertex_strain"]
+        strain = stored["vertex_principal_strain"]
         distance = stored["vertex_distance"]
         strain_rgba = display.strain_colors(strain, limit)
         distance_rgba = display.distance_colors(distance)
@@ -614,6 +614,10 @@ class FitOperatorBase:
         out.strain_limit = limit
         out.max_strain = stored["max_strain"]
         out.mean_strain = stored["mean_strain"]
+        out.max_principal_strain = stored["max_principal_strain"]
+        out.area_over_limit = core.area_fraction_over(stored, limit)
+        out.strain_measure = ("edge" if any(pf.fit.strain_measure == "edge" for pf in r.patches)
+                              and self.method != "fl" else "triangle")
         out.shape_error = stored["shape_error"]
         out.shape_error_over_diagonal = stored["shape_error_over_diagonal"]
         out.max_distance = stored["max_distance_m_to_p"]
@@ -625,7 +629,8 @@ class FitOperatorBase:
         out.notes = notes
         text = (f"{target.name}: "
                 + (f"{len(r.patches)} patches, " if len(r.patches) > 1 else "")
-                + f"max strain {100 * out.max_strain:.3g} %, mean {100 * out.mean_strain:.3g} %, "
+                + f"max strain {100 * out.max_principal_strain:.3g} % in triangles "
+                f"({100 * out.max_strain:.3g} % on edges), "
                 f"E/diagonal {out.shape_error_over_diagonal:.3g}, {out.seconds:.2f} s. {notes}")
         if job.create_pattern:
             pattern = make_pattern_object(context, target)
@@ -665,9 +670,9 @@ class FitOperatorBase:
                                        make_active=show == 'FIT_ERROR')
             mesh_io.write_point_scalars(me, DISTANCE_VALUES, stored["vertex_distance"])
             mesh_io.write_point_colors(me, STRAIN_COLORS,
-                                       display.strain_colors(stored["vertex_strain"], limit),
+                                       display.strain_colors(stored["vertex_principal_strain"], limit),
                                        make_active=show != 'FIT_ERROR')
-            mesh_io.write_point_scalars(me, STRAIN_VALUES, stored["vertex_strain"])
+            mesh_io.write_point_scalars(me, STRAIN_VALUES, stored["vertex_principal_strain"])
             mesh_io.mark_seams(me, [p.vertices[_patch_boundary_edges(p.F)] for p in out_patches])
             for material in old.materials:
                 me.materials.append(material)
@@ -796,7 +801,7 @@ def pattern_pieces_of(obj):
             raise ValueError(f'the UV map "{PATTERN_UV}" of {obj.name} is cut inside {patch.name}: '
                              "run Fit Flattenable again")
         V = data.V[patch.vertices]
-        strain = core.result_metrics(V, patch.F, V, U, patch.F)["vertex_strain"]
+        strain = core.result_metrics(V, patch.F, V, U, patch.F)["vertex_principal_strain"]
         pieces.append((patch.name, U, patch.F, np.asarray(strain, dtype=np.float64).reshape(-1)))
     return pieces, data
 

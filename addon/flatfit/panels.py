@@ -154,7 +154,7 @@ def _draw_verdict(context, layout, verdict, obj):
 def _draw_fit_result(context, layout, fit, obj):
     box = layout.box()
     title = "Fit Flattenable" if fit.method == "direct" else "Make Flattenable"
-    over = fit.max_strain > fit.strain_limit + 1e-6 and fit.method == "direct"
+    over = fit.max_principal_strain > fit.strain_limit + 1e-6 and fit.method == "direct"
     box.label(text=f"Result: {title}", icon='ERROR' if over else 'CHECKMARK')
     box.label(text=fit.object_name + (f" ({fit.num_patches} patches)" if fit.num_patches > 1 else ""),
               icon='OUTLINER_OB_MESH')
@@ -162,9 +162,13 @@ def _draw_fit_result(context, layout, fit, obj):
     grid.label(text="Max strain")
     row = grid.row()
     row.alert = over
-    row.label(text=f"{100 * fit.max_strain:.3g} % (limit {100 * fit.strain_limit:.3g} %)")
-    grid.label(text="Mean strain")
-    grid.label(text=f"{100 * fit.mean_strain:.3g} %")
+    row.label(text=f"{100 * fit.max_principal_strain:.3g} % (limit {100 * fit.strain_limit:.3g} %)")
+    grid.label(text="Area over limit")
+    row = grid.row()
+    row.alert = fit.area_over_limit > 0 and fit.method == "direct"
+    row.label(text=f"{100 * fit.area_over_limit:.3g} %")
+    grid.label(text="On edges")
+    grid.label(text=f"max {100 * fit.max_strain:.3g} %, mean {100 * fit.mean_strain:.3g} %")
     units = context.scene.unit_settings
     grid.label(text="Shape error E")
     grid.label(text=_length(units, fit.shape_error))
@@ -176,6 +180,9 @@ def _draw_fit_result(context, layout, fit, obj):
     grid.label(text=f"{fit.seconds:.2f} s")
     grid.label(text="Triangles")
     grid.label(text=str(fit.num_faces))
+    if fit.strain_measure == "edge" and fit.method == "direct":
+        _wrapped_label(box, "Multiscale keeps the limit on edges only: triangles may stretch more "
+                       "(see Area over limit). Method Direct keeps it in every triangle.", context)
     if fit.notes:
         _wrapped_label(box, fit.notes, context)
 

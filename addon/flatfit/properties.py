@@ -81,6 +81,18 @@ class FLATFIT_PG_fit_result(bpy.types.PropertyGroup):
     mean_strain: FloatProperty(
         name="Mean Strain", description="Mean edge strain between the mesh and its pattern (fraction)",
         min=0.0)
+    max_principal_strain: FloatProperty(
+        name="Max Strain in Triangles",
+        description=("Largest principal strain of a triangle between the mesh and its pattern: the "
+                     "most the cloth stretches or shrinks in any direction (fraction)"),
+        min=0.0)
+    area_over_limit: FloatProperty(
+        name="Area Over Limit",
+        description="Fraction of the pattern's area whose triangles' principal strain exceeds the limit",
+        min=0.0, max=1.0)
+    strain_measure: StringProperty(
+        name="Strain Measure",
+        description='What the limit was kept on: "triangle" (every triangle, every direction) or "edge"')
     shape_error_over_diagonal: FloatProperty(
         name="Shape Error / Diagonal",
         description="Area-weighted mean distance to the input patch over its bounding-box diagonal",

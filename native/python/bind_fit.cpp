@@ -22,13 +22,14 @@ FitOptions fitOptionsFrom(const py::dict& d) {
                                               "bending", "fit_max_steps", "perturbations", "seed",
                                               "perturb_magnitude", "anchors", "threads",
                                               "constrained_stages", "remesh_levels",
-                                              "inflation_levels"};
+                                              "inflation_levels", "strain_measure"};
   for (const auto& kv : d) {
     const auto key = kv.first.cast<std::string>();
     if (!known.count(key)) throw py::value_error("unknown fit option '" + key + "'");
   }
   if (d.contains("method")) o.method = d["method"].cast<std::string>();
   if (d.contains("max_strain")) o.maxStrain = d["max_strain"].cast<double>();
+  if (d.contains("strain_measure")) o.strainMeasure = d["strain_measure"].cast<std::string>();
   if (d.contains("fit_tolerance")) o.fit.strainTolerance = d["fit_tolerance"].cast<double>();
   if (d.contains("w1")) o.fit.fitWeight = d["w1"].cast<double>();
   if (d.contains("w2")) o.fit.boundaryWeight = d["w2"].cast<double>();
@@ -46,7 +47,7 @@ FitOptions fitOptionsFrom(const py::dict& d) {
   return o;
 }
 
-py::dict metricsDict(const Metrics& m) {
+py::dict metricsDict(const Metrics& m, const MatrixX3i& F) {
   py::dict d;
   d["max_strain"] = m.maxStrain;
   d["mean_strain"] = m.meanStrain;
@@ -58,6 +59,14 @@ py::dict metricsDict(const Metrics& m) {
   d["flipped"] = m.pattern.flipped;
   d["degenerate"] = m.pattern.degenerate;
   d["overlaps"] = m.pattern.overlaps;
+  d["max_principal_strain"] = m.maxPrincipalStrain;
+  d["mean_principal_strain"] = m.meanPrincipalStrain;
+  d["principal_strain"] = m.principalStrain;  // #F
+  d["pattern_area"] = m.patternArea;          // #F
+  Eigen::VectorXd vertexPrincipal = Eigen::VectorXd::Zero(m.numVertices);  // max over its triangles
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) vertexPrincipal[F(f, k)] = std::max(vertexPrincipal[F(f, k)], m.principalStrain[f]);
+  d["vertex_principal_strain"] = vertexPrincipal;
   d["vertex_strain"] = vertexMaxStrain(m.edgeStrain, m.edges, m.numVertices);
   d["vertex_distance"] = m.shape.distances;
   d["edges"] = m.edges;
@@ -87,7 +96,8 @@ py::dict resultDict(const Patch& P, const FitResult& r, const Metrics& metrics) 
     stages.append(st);
   }
   out["stages"] = stages;
-  out["metrics"] = metricsDict(metrics);
+  out["metrics"] = metricsDict(metrics, r.F);
+  out["strain_measure"] = r.strainMeasure;
   return out;
 }
 
@@ -178,7 +188,7 @@ void bind_fit(py::module_& m) {
           const ClosestPointQuery onP(P.V, P.F);
           r = evaluateResult(P, onP, V, U, F);
         }
-        return metricsDict(r);
+        return metricsDict(r, F);
       },
       py::arg("P_V"), py::arg("P_F"), py::arg("V"), py::arg("U"), py::arg("F"),
       "All metrics (docs/metrics.md) of a result (V, U, F) against the patch P.");
