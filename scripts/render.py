@@ -4,7 +4,7 @@
         RESULT.obj OUT.png [--patch P.obj] [--max-strain 0.05] [--width 1600] [--height 800]
 
 RESULT.obj is the file contract of the CLI: `v` (M), `vt` (D at true scale, one per vertex),
-`f a/a b/b c/c`. Per-vertex strain (the max over the vertex's edges, |len_M / len_D - 1|) comes
+`f a/a b/b c/c`. Per-vertex strain (the max principal strain of the vertex's triangles) comes
 from the native metrics; --patch P.obj adds the shape error against the input patch to the
 caption (without it the result stands in for P: strain only). Colours run blue (0) -> green ->
 yellow -> red (the strain limit, --max-strain); magenta marks strain above the limit.
@@ -145,10 +145,10 @@ def render(args):
     else:
         PV, PF = V, F
     m = core.result_metrics(PV, PF, V, U, F)
-    strain = np.asarray(m["vertex_strain"], dtype=np.float64)
+    strain = np.asarray(m["vertex_principal_strain"], dtype=np.float64)
     rgba = display.strain_colors(strain, args.max_strain)
-    print(f"render: {len(V)} vertices, {len(F)} triangles; max strain {100 * m['max_strain']:.3f} %, "
-          f"mean {100 * m['mean_strain']:.3f} %"
+    print(f"render: {len(V)} vertices, {len(F)} triangles; max strain {100 * m['max_principal_strain']:.3f} % "
+          f"in triangles, {100 * m['max_strain']:.3f} % on edges"
           + (f", E/diagonal {m['shape_error_over_diagonal']:.4g}" if args.patch else ""))
 
     # OBJ y-up -> Blender z-up, then into the view frame: x right, z up, facing -Y.
@@ -186,7 +186,8 @@ def render(args):
         text_object(bpy, mesh_io, text, ((xs.min() + xs.max()) / 2, -1e-3 * height,
                                          lo[2] - 1.6 * caption), size)
     limit_text = f"strain: blue 0 -> red {100 * args.max_strain:.3g} %"
-    figures = f"max strain {100 * m['max_strain']:.2f} %, mean {100 * m['mean_strain']:.2f} %"
+    figures = (f"max strain {100 * m['max_principal_strain']:.2f} % in triangles, "
+               f"mean {100 * m['mean_principal_strain']:.2f} %")
     if args.patch:
         figures += f", E/diagonal {m['shape_error_over_diagonal']:.2g}"
     text_object(bpy, mesh_io, f"{figures}   ({limit_text})",
