@@ -110,6 +110,12 @@ void checkResult(const Patch& P, const FitOptions& o, const FitResult& r) {
   if (s.size() && s.maxCoeff() > limit * (1 + 1e-9))
     fuzz::fail("strain " + std::to_string(s.maxCoeff()) + " above the limit " +
                std::to_string(limit) + " (method " + o.method + ")");
+  if (r.strainMeasure == "triangle") {  // the promise in every triangle (metrics.h)
+    const Eigen::VectorXd t = trianglePrincipalStrains(r.V, r.U, r.F);
+    if (t.size() && t.maxCoeff() > o.maxStrain * (1 + 1e-9))
+      fuzz::fail("principal strain " + std::to_string(t.maxCoeff()) + " above the limit " +
+                 std::to_string(o.maxStrain));
+  }
   for (int b : P.topology.boundaryLoop)
     if ((r.V.row(b) - P.V.row(b)).norm() > 1e-9 * P.diagonal())
       fuzz::fail("boundary not interpolated");
@@ -137,6 +143,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   o.layout.maxIterations = 10;
   o.fit.maxSteps = 10;
   o.relax.maxIterations = 20;
+  o.principal.maxIterations = 10;
   try {
     checkResult(P, o, fit(P, o));
   } catch (const FitError& e) {

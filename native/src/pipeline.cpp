@@ -527,25 +527,20 @@ double maxPrincipalStrain(const MatrixX3d& V, const MatrixX2d& U, const MatrixX3
   return F.rows() ? trianglePrincipalStrains(V, U, F).maxCoeff() : 0;
 }
 
-// The triangle measure's last steps on the result r of the edge pipeline (FitOptions::
-// strainMeasure): where a triangle is past the band of the constrained fitting, r is projected
-// onto it (principal_strain.h); where the projection cannot reach it and r has P's own
-// connectivity, the FL mesh (zero strain in every triangle) is the start instead. From there
-// the constrained fitting with the principal barrier moves M toward P within the limit. Throws
-// FitError (with the valid pair closest to the limit) where no start is within the limit.
+// The triangle measure's last steps on the result r of the edge pipeline's method direct
+// (FitOptions::strainMeasure): where a triangle is past the band of the constrained fitting, r
+// is projected onto it (principal_strain.h); where the projection cannot reach it, the FL mesh
+// (zero strain in every triangle) is the start instead. From there the constrained fitting with
+// the principal barrier moves M toward P within the limit. Throws FitError (with the valid pair
+// closest to the limit) where no start is within the limit.
 void keepPrincipalStrain(const Patch& P, const FitOptions& options, const ProgressCallback& callback,
                          const ClosestPointQuery* target, FitResult& r) {
+  const auto start = Clock::now();
   const Progress progress(callback);
   const int threads = runThreads(options);
   std::unique_ptr<ClosestPointQuery> own;
   if (!target) own = std::make_unique<ClosestPointQuery>(P.V, P.F);
   const ClosestPointQuery& onP = target ? *target : *own;
-  // The result's own patch: P where the connectivity is P's, else the remeshed M (its boundary
-  // vertices are P's, at P's positions).
-  const auto start = Clock::now();
-  const bool ownMesh = r.F.rows() == P.F.rows() && r.F == P.F;
-  const Patch R = ownMesh ? P : makePatch(r.V, r.F);
-  if (R.numVertices() != r.V.rows()) throw std::logic_error("keepPrincipalStrain: the result has unused vertices");
   ConstrainedFitOptions co = options.constrainedFit;
   co.maxStrain = options.maxStrain;
   co.principal = true;
@@ -553,16 +548,15 @@ void keepPrincipalStrain(const Patch& P, const FitOptions& options, const Progre
   const double band = (1 - co.margin) * options.maxStrain;
   MatrixX3d V = r.V;
   MatrixX2d U = r.U;
-  auto t0 = Clock::now();
-  if (!(maxPrincipalStrain(V, U, R.F) < band)) {
+  if (!(maxPrincipalStrain(V, U, P.F) < band)) {
     PrincipalStrainOptions po = options.principal;
     po.maxStrain = options.maxStrain;
     po.margin = std::max(po.margin, 2 * co.margin);  // strictly inside the fitting's band
-    const PrincipalStrainResult p = projectPrincipalStrain(V, U, R.F, R.topology.isBoundaryVertex, po, progress);
-    if (p.converged && checkPattern(p.U, R.F).valid()) {
+    const PrincipalStrainResult p = projectPrincipalStrain(V, U, P.F, P.topology.isBoundaryVertex, po, progress);
+    if (p.converged && checkPattern(p.U, P.F).valid()) {
       V = p.V;
       U = p.U;
-    } else if (ownMesh) {
+    } else {
       FitOptions fl = options;
       fl.method = "fl";
       fl.strainMeasure = "edge";
@@ -571,30 +565,33 @@ void keepPrincipalStrain(const Patch& P, const FitOptions& options, const Progre
         V = flat.V;
         U = flat.U;
       } catch (const FitError&) {
+        V = p.V;  // no FL mesh either: the projection's state is the closest to the limit
+        U = p.U;
       }
     }
-    r.stages.push_back(measure("principal_strain", p.iterations, secondsSince(t0), R, onP, V, U, threads));
-    r.stages.back().maxStrain = maxPrincipalStrain(V, U, R.F);
+    r.stages.push_back(measure("principal_strain", p.iterations, secondsSince(start), P, onP, V, U, threads));
+    r.stages.back().maxStrain = maxPrincipalStrain(V, U, P.F);
     if (!(r.stages.back().maxStrain < band)) {
       std::ostringstream s;
       s << "could not bring every triangle within the strain limit of " << 100 * options.maxStrain
-        << " % in every direction (best " << 100 * p.maxStrain
+        << " % in every direction (best " << 100 * r.stages.back().maxStrain
         << " %). Allow a larger strain, or cut the patch into smaller panels.";
       FitResult best = r;
-      best.V = p.V;
-      best.U = p.U;
+      best.V = V;
+      best.U = U;
+      best.strainMeasure = "triangle";
       throw FitError(s.str(), std::make_shared<const FitResult>(std::move(best)));
     }
   }
   if (co.stages > 0) {
-    t0 = Clock::now();
-    const ConstrainedFitResult c = fitWithinStrain(R, onP, V, U, co, progress.forCandidate(0, 1));
-    if (checkPattern(c.U, R.F).valid() && c.maxPrincipalStrain <= options.maxStrain) {
+    const auto t0 = Clock::now();
+    const ConstrainedFitResult c = fitWithinStrain(P, onP, V, U, co, progress.forCandidate(0, 1));
+    if (checkPattern(c.U, P.F).valid() && c.maxPrincipalStrain <= options.maxStrain) {
       V = c.V;
       U = c.U;
     }
-    r.stages.push_back(measure("constrained_fit_principal", c.iterations, secondsSince(t0), R, onP, V, U, threads));
-    r.stages.back().maxStrain = maxPrincipalStrain(V, U, R.F);
+    r.stages.push_back(measure("constrained_fit_principal", c.iterations, secondsSince(t0), P, onP, V, U, threads));
+    r.stages.back().maxStrain = maxPrincipalStrain(V, U, P.F);
   }
   r.V = V;
   r.U = U;
