@@ -24,6 +24,7 @@ import tempfile
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
+import collection  # noqa: E402
 import subdivide  # noqa: E402
 from suite import ROOT, run_measured  # noqa: E402
 
@@ -45,21 +46,16 @@ def dense_copy(sample, out_dir):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--samples", default=os.environ.get("FLATFIT_BENCH_SAMPLES")
-                    or os.path.join(os.path.dirname(ROOT), "shared", "samples"))
+    ap.add_argument("--samples", default=collection.default_dir())
     ap.add_argument("--only", nargs="*", help="sample names (without .obj) to run")
     ap.add_argument("--limits", nargs="*", type=float, default=[0.05, 0.01])
     ap.add_argument("--timeout", type=float, default=900)
     ap.add_argument("--keep", help="write the dense copies and the results here")
     args = ap.parse_args()
-    if not os.path.isdir(args.samples):
-        print(f"dense_sweep: skipped: {args.samples} is absent (give --samples DIR or set FLATFIT_BENCH_SAMPLES)")
+    if collection.absent(args.samples, "dense_sweep"):
         return 0
     flatfit = os.path.join(ROOT, "build", "flatfit")
-    names = sorted(f for f in os.listdir(args.samples)
-                   if f.endswith(".obj") and not f.startswith(("closed_", "dense_")))
-    if args.only:
-        names = [f for f in names if os.path.splitext(f)[0] in args.only]
+    names = collection.disk_samples(args.samples, args.only)
     work = args.keep or tempfile.mkdtemp(prefix="dense_sweep_")
     os.makedirs(work, exist_ok=True)
     print(f"{'patch':<42} {'faces':>8} {'limit':>5} {'wall s':>7} {'MiB':>6}  result")

@@ -20,7 +20,8 @@ import sys
 import tempfile
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from collection import ROOT
+import collection
 
 
 def faces_of(path):
@@ -50,22 +51,17 @@ def run(flatfit, patch, out, extra, timeout):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--samples", default=os.environ.get("FLATFIT_BENCH_SAMPLES")
-                    or os.path.join(os.path.dirname(ROOT), "shared", "samples"))
+    ap.add_argument("--samples", default=collection.default_dir())
     ap.add_argument("--limits", nargs="*", type=float, default=[0.01, 0.05, 0.10])
     ap.add_argument("--below", type=int, default=20000)
     ap.add_argument("--only", nargs="*")
     ap.add_argument("--timeout", type=float, default=900)
     ap.add_argument("--out", help="also write the rows as JSON")
     args = ap.parse_args()
-    if not os.path.isdir(args.samples):
-        print(f"principal_sweep: skipped: {args.samples} is absent (give --samples DIR or set FLATFIT_BENCH_SAMPLES)")
+    if collection.absent(args.samples, "principal_sweep"):
         return 0
     flatfit = os.path.join(ROOT, "build", "flatfit")
-    names = sorted(f for f in os.listdir(args.samples)
-                   if f.endswith(".obj") and not f.startswith(("closed_", "dense_")))
-    if args.only:
-        names = [f for f in names if os.path.splitext(f)[0] in args.only]
+    names = collection.disk_samples(args.samples, args.only)
     rows = []
     work = tempfile.mkdtemp(prefix="principal_sweep_")
     print(f"{'sample':<40} {'faces':>6} {'limit':>5} | {'triangle: max %':>15} {'over %':>6} {'E/diag':>8} {'/FL':>5} {'s':>6}"

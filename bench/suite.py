@@ -30,12 +30,13 @@ import sys
 import tempfile
 import time
 
+import collection
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BUNDLED = ["garment_tshirt_front_diffavatar.obj", "shoe_boot_toecap_bootie.obj",
            "cap_hemisphere_bff.obj", "dev_half_cylinder_cgal.obj"]
 # The dense sample lives in the benchmark sample collection, outside the repository.
-BENCH_SAMPLES = os.environ.get("FLATFIT_BENCH_SAMPLES") or os.path.join(os.path.dirname(ROOT), "shared", "samples")
-DENSE = os.path.join(BENCH_SAMPLES, "dense_garment_shirt_front_gf_loop2.obj")
+DENSE = os.path.join(collection.default_dir(), "dense_garment_shirt_front_gf_loop2.obj")
 LIMITS = [0.01, 0.05, 0.10]
 
 
