@@ -528,6 +528,46 @@ def test_batch_script(addon, tmp_path):
     assert not (tmp_path / "x.blend").exists()
 
 
+def test_batch_obj_overlays_the_obj_it_was_imported_from(addon, tmp_path):
+    """An OBJ (Y up) imported with Blender's defaults, fitted by the batch script: its --obj has
+    the input's boundary vertices where the input has them, to the single precision Blender
+    keeps (its importer's float rotation moves a coordinate by up to 4.4e-8 times the others),
+    so the two files overlay (before: the output lay in Blender's Z-up frame, a gap of twice the
+    diagonal)."""
+    V, quads = helpers.grid(8, 6, 40.0)  # a panel of 40 x 40 units, curved, Y up
+    V = np.column_stack([V[:, 0] - 20.0, 120.0 + V[:, 1], 0.002 * (V[:, 0] - 20.0) ** 2])
+    patch = tmp_path / "panel.obj"
+    tris = helpers.triangles_of(quads)
+    patch.write_text("".join(f"v {x:.6g} {y:.6g} {z:.6g}\n" for x, y, z in V)
+                     + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in tris))
+    for o in list(bpy.data.objects):
+        bpy.data.objects.remove(o)
+    bpy.ops.wm.obj_import(filepath=str(patch))
+    obj = bpy.context.selected_objects[0]
+    obj.name = "Panel"
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "in.blend"), copy=True)
+    out = tmp_path / "out.obj"
+    run = _run_batch(tmp_path, "--object", "Panel", "--max-strain", "0.05", "--out",
+                     str(tmp_path / "out.blend"), "--obj", str(out))
+    assert run.returncode == 0, run.stdout + run.stderr
+    V_in, faces_in = helpers.read_obj(str(patch))
+    V_out, _ = helpers.read_obj(str(out))
+    edges = {}
+    for f in faces_in:
+        for a, b in zip(f, f[1:] + f[:1]):
+            edges[tuple(sorted((a, b)))] = edges.get(tuple(sorted((a, b))), 0) + 1
+    boundary = sorted({v for e, n in edges.items() if n == 1 for v in e})
+    diagonal = float(np.linalg.norm(V_in.max(axis=0) - V_in.min(axis=0)))
+    for b in boundary:
+        assert np.min(np.linalg.norm(V_out - V_in[b], axis=1)) <= 1e-6 * diagonal
+    flatfit = os.path.join(helpers.REPO_ROOT, "build", "flatfit")
+    metrics = subprocess.run([flatfit, "metrics", str(patch), str(out)], capture_output=True, text=True)
+    assert metrics.returncode == 0, metrics.stderr
+    figures = json.loads(metrics.stdout)
+    assert figures["boundary_gap_over_diagonal"] <= 1e-6
+    assert figures["shape_error_over_diagonal"] < 0.01
+
+
 def test_batch_script_options(addon, tmp_path):
     two_patch_object("Panels")
     bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "in.blend"), copy=True)

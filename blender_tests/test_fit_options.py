@@ -164,3 +164,17 @@ def test_settings_survive_save_and_reload(addon, tmp_path):
     bpy.ops.wm.open_mainfile(filepath=path)
     s = bpy.context.scene.flatfit
     assert (s.constrained_stages, s.remesh_levels, s.inflation_levels) == (0, 2, 1)
+
+
+def test_editing_max_strain_under_a_preset_switches_to_custom(addon):
+    """The panel never locks Max Strain: a value no preset has selects Custom and stays; a
+    preset's own value selects that preset."""
+    s = bpy.context.scene.flatfit
+    s.material = 'COTTON'
+    assert s.max_strain == pytest.approx(5.0)
+    s.max_strain = 7.5
+    assert s.material == 'CUSTOM' and s.max_strain == pytest.approx(7.5)
+    s.max_strain = 1.0
+    assert s.material == 'LEATHER' and s.max_strain == pytest.approx(1.0)
+    s.material = 'NEOPRENE'
+    assert s.max_strain == pytest.approx(10.0)

@@ -122,13 +122,17 @@ def configure(settings, args):
 
 
 def write_obj(flatfit, obj, path):
-    """The fitted object as the file contract, in world coordinates, true-scale pattern."""
+    """The fitted object as the file contract, true-scale pattern, in world coordinates turned
+    back into the OBJ convention (Y up, -Z forward: Blender's OBJ importer in reverse), with
+    the 7 digits Blender's positions hold: a mesh imported from an OBJ with Blender's defaults
+    comes back over that OBJ, its boundary vertices at the file's own numbers."""
     ops = flatfit.operators
     me = obj.data
     data = ops.MeshData(obj, me)
     uv = flatfit.mesh_io.read_uv_per_loop(me, ops.PATTERN_UV).astype(float)
     corner = uv[data.tri_loops] * float(me.get(ops.PROP_UV_SCALE, 1.0))
-    flatfit.core.write_result_obj(path, data.V, data.F, corner, data.patch_list())
+    flatfit.core.write_result_obj(path, flatfit.core.obj_axes(data.V), data.F, corner, data.patch_list(),
+                                  position_digits=7)
 
 
 def main(argv):

@@ -790,16 +790,26 @@ def normalised_layout(corner_U):
     return (corner_U - lo) / scale, scale
 
 
-def write_result_obj(path, V, F, corner_U, patch_list=None) -> None:
+def obj_axes(V_blender) -> np.ndarray:
+    """Blender world coordinates (Z up) in the OBJ convention (Y up, -Z forward): (x, z, -y), the
+    inverse of what Blender's OBJ importer does with its default axes."""
+    V = np.asarray(V_blender, dtype=np.float64)
+    return np.column_stack([V[:, 0], V[:, 2], -V[:, 1]])
+
+
+def write_result_obj(path, V, F, corner_U, patch_list=None, position_digits=9) -> None:
     """Writes the file contract (docs/cli.md): `v` (M), `vt` (pattern), `f a/ta b/tb c/tc`.
     With one patch there is one vt per vertex, in vertex order (vertices of no triangle get
-    0 0); with several, one vt per (vertex, piece) and a `g NAME` line before each piece."""
+    0 0); with several, one vt per (vertex, piece) and a `g NAME` line before each piece.
+    position_digits: significant digits of the `v` lines (7 for Blender's single-precision
+    positions: the digits they hold, so numbers read from a file come back as written)."""
     V = as_vertices(V)
     F = as_faces(F)
     corner_U = np.asarray(corner_U, dtype=np.float64).reshape(len(F), 3, 2)
     if patch_list is None:
         patch_list = _patches.split_triangles(F, np.zeros(len(F), dtype=np.int64))
-    lines = [f"v {x:.9g} {y:.9g} {z:.9g}\n" for x, y, z in V]
+    d = int(position_digits)
+    lines = [f"v {x:.{d}g} {y:.{d}g} {z:.{d}g}\n" for x, y, z in V]
     if len(patch_list) == 1:
         T = np.zeros((len(V), 2))
         T[F.reshape(-1)] = corner_U.reshape(-1, 2)

@@ -57,9 +57,7 @@ class VIEW3D_PT_flatfit_fit(FlatfitPanelMixin, bpy.types.Panel):
         layout.use_property_decorate = False
         settings = context.scene.flatfit
         layout.prop(settings, "material")
-        row = layout.row()
-        row.enabled = settings.material == 'CUSTOM'
-        row.prop(settings, "max_strain")
+        layout.prop(settings, "max_strain")  # always editable: a value of no preset selects Custom
         layout.prop(settings, "perturbations")
         layout.prop(settings, "seed")
         layout.prop(settings, "method")

@@ -107,7 +107,8 @@ struct StageReport {
   int iterations = 0;     // the stage's own iteration count
   double seconds = 0;     // wall time
   double error = 0;       // E(M, P) / diagonal after the stage
-  double maxStrain = 0;   // max edge strain after the stage
+  double maxStrain = 0;   // max edge strain after the stage (principal_strain and
+                          // constrained_fit_principal: max principal strain, metrics.h)
   double meanStrain = 0;  // mean edge strain after the stage
   double boundaryGap = 0;  // max distance of a boundary vertex of M from its place on P / diagonal
   double peakMemoryMiB = 0;  // process peak resident memory after the stage (multiscale only)
