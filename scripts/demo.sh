@@ -9,7 +9,7 @@ mkdir -p out
 sample=samples/garment_tshirt_front_diffavatar.obj
 build/flatfit check "$sample"
 build/flatfit fit "$sample" -o out/tshirt_fit.obj --max-strain 0.05 \
-  --report out/tshirt_fit.json --svg out/tshirt_pattern.svg
+  --report out/tshirt_fit.json --svg out/tshirt_pattern.svg --unit-scale 0.01  # the model is in cm
 build/flatfit metrics "$sample" out/tshirt_fit.obj > out/tshirt_metrics.json
 blender --background --factory-startup --python-exit-code 1 --python scripts/render.py -- \
   out/tshirt_fit.obj out/tshirt_fit.png --patch "$sample" --max-strain 0.05 >/dev/null 2>&1 ||

@@ -97,11 +97,23 @@ int runMetrics(const std::string& patchPath, const std::string& resultPath) {
 }
 
 struct FitArgs {
-  std::string input, output, report, svg;
+  std::string input, output, report, svg, unit = "mm";
+  double unitScale = 1.0;  // metres per unit of the input mesh (--unit-scale)
   bool quiet = false;
   bool keepBest = false;  // on a missed strain limit, write the closest valid result anyway
   FitOptions options;
 };
+
+// A warning on stderr where a piece would be cut larger than 3 m or smaller than 1 cm in its
+// longest extent: most likely the mesh's unit is not what --unit-scale says.
+void warnPieceSize(const MatrixX2d& U, double unitScale) {
+  const double metres = (U.colwise().maxCoeff() - U.colwise().minCoeff()).maxCoeff() * unitScale;
+  if (metres > 3 || metres < 0.01)
+    std::fprintf(stderr,
+                 "flatfit: warning: the piece is %.4g m long at --unit-scale %g (metres per mesh unit); "
+                 "a model in cm needs --unit-scale 0.01, one in mm 0.001\n",
+                 metres, unitScale);
+}
 
 json stageJson(const StageReport& s) {
   return {{"name", s.name},           {"iterations", s.iterations},   {"seconds", s.seconds},
@@ -122,7 +134,13 @@ void writeFit(const FitArgs& a, const Patch& P, const ClosestPointQuery& onP, co
          << "v: fitted mesh M, vt: flat pattern D at true scale (one per vertex)";
   writeResultObj(a.output, r.V, r.U, r.F, header.str());
   // The multiscale result has its own connectivity: its outline comes from its own topology.
-  if (!a.svg.empty()) writePatternSvg(a.svg, r.U, r.F, buildTopology(static_cast<int>(r.V.rows()), r.F).boundaryLoop);
+  // The SVG is in real units: the pattern's mesh units turned into --unit by --unit-scale.
+  if (!a.svg.empty()) {
+    const double perUnit = 1000 * a.unitScale / millimetresPer(parseLengthUnit(a.unit));
+    warnPieceSize(r.U, a.unitScale);
+    writePatternSvg(a.svg, r.U * perUnit, r.F, buildTopology(static_cast<int>(r.V.rows()), r.F).boundaryLoop,
+                    true, a.unit);
+  }
 
   json report = {
       {"input", a.input},
@@ -234,6 +252,7 @@ int runExport(const ExportArgs& a) {
   o.pieces.testRectangle = !a.noTestRectangle;
   o.seamLine = !a.noSeamLine;
   o.tile = parseTilePaper(a.tile);
+  warnPieceSize(result.U, a.unitScale);
   const ExportResult r = exportPattern(result.U, result.F, result.V, o, a.svg, a.dxf, a.pdf);
   const double u = mmPerUnit;
   std::printf("%s: %d piece(s) on a %.2f x %.2f %s sheet, seam allowance %.4g %s\n", a.input.c_str(),
@@ -296,7 +315,13 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"triangle", "edge"}))
       ->capture_default_str();
   fitCmd->add_option("--report", fa.report, "write a JSON report (metrics, stages, timings)");
-  fitCmd->add_option("--svg", fa.svg, "write the pattern as an SVG cutting pattern (true scale)");
+  fitCmd->add_option("--svg", fa.svg, "write the pattern as an SVG cutting pattern at true scale, in --unit");
+  fitCmd->add_option("--unit", fa.unit, "unit of the SVG's size: mm or in")
+      ->check(CLI::IsMember({"mm", "in"}))
+      ->capture_default_str();
+  fitCmd->add_option("--unit-scale", fa.unitScale, "metres per unit of the input mesh (1: metres, 0.01: cm)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   fitCmd->add_option("--fit-tolerance", fa.options.fit.strainTolerance,
                      "strain tolerance of the isometric fitting (Sec. 2.1)")
       ->check(CLI::Range(1e-3, 0.5))

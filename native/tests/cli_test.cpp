@@ -99,6 +99,42 @@ TEST(Cli, StrainMeasureIsReportedAndTheEdgeMeasureStaysAvailable) {
   EXPECT_NE(bad.output.find("--strain-measure: cloth not in {triangle,edge}"), std::string::npos) << bad.output;
 }
 
+// fit --svg writes the pattern in real units (mm by default, from --unit-scale metres per mesh
+// unit), and warns where the piece would be larger than 3 m or smaller than 1 cm.
+TEST(Cli, FitSvgIsInMillimetresAndWarnsAboutImplausibleSizes) {
+  const std::string out = tempPath("svg.obj"), svg = tempPath("svg.svg");
+  const std::string fit = "fit " + test::samplePath("dev_half_cylinder_cgal.obj") + " -o " + out +
+                          " -q --perturbations 0 --svg " + svg;
+  const auto widthOf = [&] {
+    std::stringstream text;
+    text << std::ifstream(svg).rdbuf();
+    const std::string s = text.str();
+    const auto at = s.find("width=\"");
+    EXPECT_NE(at, std::string::npos);
+    const auto end = s.find('"', at + 7);
+    return s.substr(at + 7, end - at - 7);
+  };
+  const MeshData d = readMesh(test::samplePath("dev_half_cylinder_cgal.obj"));  // 3.7 units across
+  CliRun r = runCli(fit + " --unit-scale 0.1");  // decimetres: a piece about 30 cm wide
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(r.output.find("warning"), std::string::npos) << r.output;
+  std::string width = widthOf();
+  ASSERT_GE(width.size(), 3u);
+  EXPECT_EQ(width.substr(width.size() - 2), "mm");
+  const double mm = std::stod(width);
+  const Eigen::RowVector3d extent = d.V.colwise().maxCoeff() - d.V.colwise().minCoeff();
+  EXPECT_GT(mm, 100 * extent.minCoeff());    // at least the smallest 3D extent, in mm of 0.1 m units
+  EXPECT_LT(mm, 100 * 1.05 * 3.2 * extent.maxCoeff());
+  r = runCli(fit + " --unit-scale 0.1 --unit in");
+  width = widthOf();
+  EXPECT_EQ(width.substr(width.size() - 2), "in");
+  EXPECT_NEAR(std::stod(width), mm / 25.4, 1e-3 * mm);
+  r = runCli(fit + " --unit-scale 1000");
+  EXPECT_EQ(r.status, 0);
+  EXPECT_NE(r.output.find("warning: the piece is"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--unit-scale 0.01"), std::string::npos) << r.output;
+}
+
 TEST(Cli, StrainLimitAsAPercentage) {
   const std::string out = tempPath("percent.obj"), report = tempPath("percent.json");
   const CliRun r = runCli("fit " + test::samplePath("dev_half_cylinder_cgal.obj") + " -o " + out +
