@@ -528,6 +528,41 @@ def test_batch_script(addon, tmp_path):
     assert not (tmp_path / "x.blend").exists()
 
 
+def upright_panel(name, facing, size=0.6):
+    """A garment-like panel in the x-z plane of a default scene (Z up), curved around Z, its
+    front facing -Y (facing=-1, a front panel) or +Y (facing=+1, a back panel); centimetres of
+    a body in metres. Wider at the bottom, so that up and down differ."""
+    V, quads = helpers.grid(10, 14, 1.0)
+    x = (V[:, 0] - 0.5) * size * (1.2 - 0.4 * V[:, 1])  # tapers toward the top
+    z = 1.0 + V[:, 1] * size
+    y = facing * (0.12 - 0.3 * x ** 2)  # bulges toward the side it faces
+    if facing > 0:  # seen from behind the winding turns: keep the normals outward
+        quads = [q[::-1] for q in quads]
+    return helpers.make_object(name, np.column_stack([x, y, z]), quads)
+
+
+def test_pattern_pieces_are_upright_as_they_hang_on_the_model(addon):
+    """The Pattern UV map's +v is the model's up (the scene's Z, in each piece's plane) within
+    10 degrees, for a front and a back panel: a back panel is not laid upside down."""
+    for name, facing in (("Front", -1), ("Back", 1)):
+        obj = upright_panel(name, facing)
+        result, message = run_op("flatfit_fit")
+        assert result == {'FINISHED'}, message
+        V = world_positions(obj)
+        tv, tl = loop_triangles(obj.data)
+        uv = np.zeros((len(V), 2))
+        uv[tv.reshape(-1)] = loop_uv(obj.data)[tl.reshape(-1)]
+        # The direction in the pattern along which the model's height grows (least squares).
+        A = np.column_stack([uv, np.ones(len(uv))])
+        g = np.linalg.lstsq(A, V[:, 2], rcond=None)[0][:2]
+        angle = np.degrees(np.arctan2(g[0], g[1]))  # 0: height grows along +v
+        assert abs(angle) < 10, (name, angle)
+        # Seen from the front of the fabric: the model's right (+x for the front, -x for the
+        # back) is the pattern's +u.
+        gx = np.linalg.lstsq(A, V[:, 0], rcond=None)[0][:2]
+        assert np.sign(gx[0]) == -facing, (name, gx)
+
+
 def test_batch_obj_overlays_the_obj_it_was_imported_from(addon, tmp_path):
     """An OBJ (Y up) imported with Blender's defaults, fitted by the batch script: its --obj has
     the input's boundary vertices where the input has them, to the single precision Blender

@@ -147,11 +147,13 @@ def boxes_overlap(pieces) -> bool:
     return False
 
 
-def orient_piece(U, V, F):
+def orient_piece(U, V, F, up=(0.0, 0.0, 1.0)):
     """U (#n by 2) turned (a rotation about its centroid, never a mirror) to best match the
-    piece as seen from the front of the fabric: V (#n by 3) projected onto the plane across the
-    piece's mean normal, with the model's x axis to the right where it lies in that plane.
-    A least-squares rotation (2D Kabsch); lengths and orientation of U are unchanged."""
+    piece as a pattern maker lays it: V (#n by 3) seen from the front of the fabric (along the
+    piece's mean normal), with the model's `up` (Blender: the scene's Z), as it lies in the
+    piece's plane, along the pattern's +v. A piece facing along `up` (a seat, a cap's top) has
+    the axis before it (for Z: +Y) along +v instead. A least-squares rotation (2D Kabsch); lengths and
+    orientation of U are unchanged."""
     U = np.asarray(U, dtype=np.float64)
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
@@ -159,12 +161,14 @@ def orient_piece(U, V, F):
     if len(U) < 2 or not np.linalg.norm(n) > 0:
         return U.copy()
     n /= np.linalg.norm(n)
-    axes = np.eye(3)
-    e1 = axes[0] - axes[0].dot(n) * n
-    if np.linalg.norm(e1) < 0.3:  # the piece faces along x: keep y to the right instead
-        e1 = axes[1] - axes[1].dot(n) * n
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(n, e1)
+    up = np.asarray(up, dtype=np.float64)
+    up = up / np.linalg.norm(up)
+    e2 = up - up.dot(n) * n
+    if np.linalg.norm(e2) < 0.3:  # the piece faces along `up`: the axis after it instead
+        other = np.roll(up, -1)
+        e2 = other - other.dot(n) * n
+    e2 /= np.linalg.norm(e2)
+    e1 = np.cross(e2, n)  # (e1, e2, n) right-handed: seen from the front, e1 to the right
     target = np.column_stack([(V - V.mean(axis=0)) @ e1, (V - V.mean(axis=0)) @ e2])
     centre = U.mean(axis=0)
     H = (U - centre).T @ target
