@@ -60,9 +60,10 @@ def draw(args):
             raise SystemExit("render_view: this mode needs --result R.obj")
         RV, RU, RF = R.read_result_obj(args.result)
         m = core.result_metrics(PV, PF, RV, RU, RF)
-        strain = np.asarray(m["vertex_strain"], dtype=np.float64)
+        strain = np.asarray(m["vertex_principal_strain"], dtype=np.float64)
         dist = np.asarray(m["vertex_distance"], dtype=np.float64)
-        figures = (f"max strain {100 * m['max_strain']:.2f} %, mean {100 * m['mean_strain']:.2f} %, "
+        figures = (f"max strain {100 * m['max_principal_strain']:.2f} % in triangles, "
+                   f"mean {100 * m['mean_principal_strain']:.2f} %, "
                    f"E/diagonal {m['shape_error_over_diagonal']:.2g}")
         F = RF
         if args.mode in ("fl", "fit_error"):

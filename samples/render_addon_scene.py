@@ -1,5 +1,8 @@
 """Renders the add-on at work: a sample cut in two by a seam, fitted (Fit Flattenable, several
-patches), beside its pattern object, both coloured by strain. Workbench, top view.
+patches), beside its pattern object, both coloured by strain. Workbench, front view: the sample
+stands upright as Blender's OBJ importer puts a Y-up OBJ (x, -z, y), so its pattern pieces come
+out upright too, and the pattern object (which lies in the XY plane) is stood up beside it for
+the picture.
 
     blender --background --factory-startup --python-exit-code 1 \
         --python samples/render_addon_scene.py -- OUT.png [--sample garment_tshirt_front_diffavatar.obj] \
@@ -74,7 +77,8 @@ def main(argv):
     V, faces = render.read_patch_obj(sample)
     name = os.path.splitext(args.sample)[0].split("_")[1]
     me = bpy.data.meshes.new(name)
-    me.from_pydata(V.tolist(), [], faces.tolist())
+    upright = np.column_stack([V[:, 0], -V[:, 2], V[:, 1]])  # the OBJ importer's axes
+    me.from_pydata(upright.tolist(), [], faces.tolist())
     me.update()
     obj = bpy.data.objects.new(name, me)
     bpy.context.scene.collection.objects.link(obj)
@@ -100,10 +104,19 @@ def main(argv):
     settings.create_pattern = True
     assert bpy.ops.mesh.flatfit_fit() == {'FINISHED'}
     fit = settings.last_fit
-    print(f"render_addon_scene: {fit.num_patches} patches, max strain {100 * fit.max_strain:.2f} %, "
-          f"mean {100 * fit.mean_strain:.2f} %, E/diagonal {fit.shape_error_over_diagonal:.2g}")
+    print(f"render_addon_scene: {fit.num_patches} patches, max strain {100 * fit.max_principal_strain:.2f} % "
+          f"in triangles, E/diagonal {fit.shape_error_over_diagonal:.2g}")
 
-    # Top view of everything, orthographic, with a caption.
+    # The pattern object stood up beside the model, facing the camera (for the picture only).
+    pattern = bpy.data.objects[f"{obj.name} Pattern"]
+    model_co = np.array([obj.matrix_world @ v.co for v in obj.data.vertices])
+    flat = np.array([v.co for v in pattern.data.vertices])
+    gap = 0.1 * float(np.ptp(model_co[:, 0]))
+    pattern.rotation_euler = (np.pi / 2, 0.0, 0.0)
+    pattern.location = (model_co[:, 0].max() + gap - flat[:, 0].min(), model_co[:, 1].min(),
+                        model_co[:, 2].min() - flat[:, 1].min())
+
+    # Front view of everything, orthographic, with a caption.
     bpy.context.view_layer.update()
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     for o in bpy.context.scene.objects:
@@ -112,8 +125,8 @@ def main(argv):
             lo, hi = np.minimum(lo, co.min(axis=0)), np.maximum(hi, co.max(axis=0))
     size = hi - lo
     lines = [f"Fit Flattenable on {fit.num_patches} patches split by a seam: max strain "
-             f"{100 * fit.max_strain:.2f} % (limit {100 * args.max_strain:.3g} %), mean "
-             f"{100 * fit.mean_strain:.2f} %",
+             f"{100 * fit.max_principal_strain:.2f} % in triangles (limit {100 * args.max_strain:.3g} %), "
+             f"{100 * fit.area_over_limit:.2g} % of the pattern's area over it",
              "left: the fitted model; right: its pattern object (true scale); "
              "colour: strain, blue 0 to red at the limit"]
     caption_size = 0.9 * size[0] / (0.5 * max(len(t) for t in lines))
@@ -122,19 +135,21 @@ def main(argv):
     curve.size = caption_size
     curve.align_x = 'CENTER'
     text = bpy.data.objects.new("caption", curve)
-    text.location = ((lo[0] + hi[0]) / 2, lo[1] - 1.3 * caption_size, hi[2])
+    text.location = ((lo[0] + hi[0]) / 2, lo[1] - size[1], lo[2] - 1.3 * caption_size)
+    text.rotation_euler = (np.pi / 2, 0.0, 0.0)
     text.color = (0.1, 0.1, 0.1, 1.0)
     bpy.context.scene.collection.objects.link(text)
-    lo[1] -= 3.0 * caption_size
+    lo[2] -= 3.0 * caption_size
 
     scene = bpy.context.scene
     cam_data = bpy.data.cameras.new("camera")
     cam_data.type = 'ORTHO'
     margin = 0.04 * size[0]
-    cam_data.ortho_scale = max(hi[0] - lo[0], (hi[1] - lo[1]) * args.width / args.height) + 2 * margin
+    cam_data.ortho_scale = max(hi[0] - lo[0], (hi[2] - lo[2]) * args.width / args.height) + 2 * margin
     cam_data.clip_end = 10 * (size.max() + 1)
     cam = bpy.data.objects.new("camera", cam_data)
-    cam.location = ((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2] + 2 * size.max() + 1)
+    cam.location = ((lo[0] + hi[0]) / 2, lo[1] - 2 * size.max() - 1, (lo[2] + hi[2]) / 2)
+    cam.rotation_euler = (np.pi / 2, 0.0, 0.0)  # looking along +Y, Z up: Blender's front view
     scene.collection.objects.link(cam)
     scene.camera = cam
     text.data.materials.append(bpy.data.materials.new("caption"))
