@@ -4,19 +4,23 @@
 // An edge bound does not bound the cloth: a sliver of D can keep its three edge lengths within
 // s while the linear map J_f from its pattern triangle to its 3D triangle stretches it many
 // times over in one direction (metrics.h: trianglePrincipalStrains). This stage moves M's
-// interior vertices and all of D until every triangle's singular values s1 >= s2 of J_f lie in
-// [1 - s_b, 1 + s_b], s_b = (1 - margin) s, by Gauss-Newton on the residuals
+// interior vertices and all of D until every triangle's singular values s1 >= s2 of J_f lie
+// within (1 - margin) s of 1, by Gauss-Newton on the weighted residuals
 //
-//   r_fk = s_k(J_f) - clamp(s_k(J_f), 1 - s_b, 1 + s_b),   J_f = [x1-x0, x2-x0] [u1-u0, u2-u0]^-1,
+//   r_fk = s_k(J_f) - clamp(s_k(J_f), 1 - t s, 1 + t s),   J_f = [x1-x0, x2-x0] [u1-u0, u2-u0]^-1,
 //
-// which vanish exactly on the feasible set, so the minimiser it reaches from an infeasible
-// start is a feasible pair near it: within the band nothing moves (the fit's closeness to P is
-// kept where it was already valid). d s_k / d J = J q_k q_k^T / s_k (q_k the eigenvector of
-// J^T J), and J's derivatives follow from d(W^-1) = -W^-1 dW W^-1. Levenberg-Marquardt damping,
-// sparse LDL^T, and a backtracking line search that rejects any step that flips or collapses a
-// triangle of D, turns a triangle of M over, or makes D's outline cross itself.
-// M's boundary (the `fixed` vertices) does not move, so the boundary stays P's, bitwise.
-// Cost per iteration: O(F) assembly, one sparse LDL^T of size 3 V_free + 2 V.
+// with t = `target` (0.9): they vanish inside a band a little tighter than the acceptance, so
+// triangles near the limit resist too, and within it nothing moves (the fit's closeness to P is
+// kept where it was already valid). After every step the weight of each triangle still past
+// (1 - margin) s doubles: where the residuals of a tight limit conflict, the least-squares
+// compromise then moves off the hard bound instead of settling just above it (triangle_map.h
+// gives d s_k / d J = J q_k q_k^T / s_k and the chain rule to the coordinates).
+// Levenberg-Marquardt damping, sparse LDL^T, and a backtracking line search that rejects any
+// step that flips or collapses a triangle of D, turns a triangle of M over, or makes D's outline
+// cross itself. M's boundary (the `fixed` vertices) does not move, so the boundary stays P's,
+// bitwise.
+// Cost per iteration: O(F) assembly, one sparse LDL^T of size 3 V_free + 2 V (a 115k-face
+// result: about 1.7 s a step, which is why method multiscale does not use it yet).
 #pragma once
 
 #include <string>
