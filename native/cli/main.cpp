@@ -1,7 +1,12 @@
 // The `flatfit` command-line tool: batch work without Blender. Thin: reads files, calls the
 // library, prints or writes results. Every failure is a message on stderr and a non-zero exit.
 #include <CLI/CLI.hpp>
+#include <unistd.h>
+
+#include <chrono>
 #include <cstdio>
+#include <memory>
+#include <set>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -181,25 +186,50 @@ void writeFit(const FitArgs& a, const Patch& P, const ClosestPointQuery& onP, co
                  100 * m.areaFractionOver(a.options.maxStrain), 100 * m.maxPrincipalStrain);
 }
 
+// Progress on stderr: on a terminal one line rewritten in place (the stage, the candidate, the
+// seconds so far), at most five times a second; in a log one line the first time each stage
+// starts. (The pipeline serialises the callback.)
+class ProgressPrinter {
+ public:
+  bool operator()(const ProgressInfo& info) {
+    const double now = std::chrono::duration<double>(Clock::now() - start_).count();
+    if (!tty_) {
+      if (seen_.insert(info.stage).second) std::fprintf(stderr, "flatfit: %s (%.1f s)\n", info.stage.c_str(), now);
+      return true;
+    }
+    if (printed_ >= 0 && now - printed_ < 0.2) return true;
+    std::fprintf(stderr, "\rflatfit: %-26s candidate %d of %d, %.0f %%, %.1f s\033[K", info.stage.c_str(),
+                 info.candidate + 1, info.candidates, 100 * info.fraction, now);
+    std::fflush(stderr);
+    printed_ = now;
+    return true;
+  }
+  // Clears the terminal line before the result is printed.
+  void finish() const {
+    if (tty_ && printed_ >= 0) std::fprintf(stderr, "\r\033[K");
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  const bool tty_ = isatty(fileno(stderr));
+  const Clock::time_point start_ = Clock::now();
+  std::set<std::string> seen_;
+  double printed_ = -1;
+};
+
 int runFit(const FitArgs& a) {
   const Patch P = readPatch(a.input);
+  auto printer = std::make_shared<ProgressPrinter>();
   ProgressCallback progress;
-  if (!a.quiet) {
-    std::string last;
-    progress = [last](const ProgressInfo& info) mutable {
-      const std::string now = info.stage + " " + std::to_string(info.candidate);
-      if (now != last)
-        std::fprintf(stderr, "flatfit: candidate %d/%d: %s\n", info.candidate + 1, info.candidates,
-                     info.stage.c_str());
-      last = now;
-      return true;
-    };
-  }
+  if (!a.quiet) progress = [printer](const ProgressInfo& info) { return (*printer)(info); };
   // Built once: the fit and the metrics of its output query the same P.
   const ClosestPointQuery onP(P.V, P.F);
   try {
-    writeFit(a, P, onP, fit(P, a.options, progress, &onP), true);
+    const FitResult r = fit(P, a.options, progress, &onP);
+    printer->finish();
+    writeFit(a, P, onP, r, true);
   } catch (const FitError& e) {
+    printer->finish();
     if (!e.bestEffort) throw;
     if (!a.keepBest) {
       std::ostringstream s;
@@ -211,6 +241,9 @@ int runFit(const FitArgs& a) {
                  "result, which is OVER the strain limit\n", e.what());
     writeFit(a, P, onP, *e.bestEffort, false);
     return kExitInvalid;
+  } catch (...) {
+    printer->finish();
+    throw;
   }
   return 0;
 }

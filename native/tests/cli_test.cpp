@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <sys/wait.h>
 
@@ -133,6 +134,25 @@ TEST(Cli, FitSvgIsInMillimetresAndWarnsAboutImplausibleSizes) {
   EXPECT_EQ(r.status, 0);
   EXPECT_NE(r.output.find("warning: the piece is"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("--unit-scale 0.01"), std::string::npos) << r.output;
+}
+
+// In a log (stderr not a terminal) progress is one line the first time each stage starts, not a
+// line per candidate and stage (a small patch printed 525 before).
+TEST(Cli, ProgressInALogIsALinePerStage) {
+  const CliRun r = runCli("fit " + test::samplePath("animal_spot_side.obj") + " -o " + tempPath("progress.obj") +
+                          " --perturbations 4");
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::istringstream lines(r.output);
+  std::set<std::string> stages;
+  int progress = 0;
+  for (std::string line; std::getline(lines, line);)
+    if (line.rfind("flatfit: ", 0) == 0) {
+      ++progress;
+      EXPECT_TRUE(stages.insert(line.substr(9, line.find(' ', 9) - 9)).second) << line;
+    }
+  EXPECT_GE(progress, 4);
+  EXPECT_LE(progress, 12);
+  EXPECT_TRUE(stages.count("fit") && stages.count("relax")) << r.output;
 }
 
 TEST(Cli, StrainLimitAsAPercentage) {
