@@ -133,6 +133,7 @@ void writeFit(const FitArgs& a, const Patch& P, const ClosestPointQuery& onP, co
   // The promise is checked on what is written: metrics are recomputed from the output arrays
   // (written with 17 significant digits, so the file holds exactly these numbers).
   const Metrics m = evaluateResult(P, onP, r.V, r.U, r.F);
+  const double over = m.areaFractionOver(a.options.maxStrain);  // of the pattern's area
   std::ostringstream header;
   header << "flatfit " << a.options.method << " result for " << a.input << "\n"
          << "max strain " << m.maxStrain << ", E/diagonal " << m.shape.meanOverDiagonal << "\n"
@@ -154,7 +155,7 @@ void writeFit(const FitArgs& a, const Patch& P, const ClosestPointQuery& onP, co
       {"max_strain_limit", a.options.method == "fl" ? 0.0 : a.options.maxStrain},
       {"strain_measure", r.strainMeasure},
       {"strain_limit_met", limitMet},
-      {"area_fraction_over_limit", m.areaFractionOver(a.options.maxStrain)},
+      {"area_fraction_over_limit", over},
       {"fl_angle_residual", r.angleResidual},
       {"fl_converged", r.flConverged},
       {"seconds", r.seconds},
@@ -177,13 +178,13 @@ void writeFit(const FitArgs& a, const Patch& P, const ClosestPointQuery& onP, co
   std::printf("%s: %d faces, max strain %.4g %% in triangles (%.4g %% on edges), %.3g %% of the pattern's area "
               "over %.4g %%, E/diagonal %.4g, boundary gap %.3g, %.2f s\n",
               a.output.c_str(), m.numFaces, 100 * m.maxPrincipalStrain, 100 * m.maxStrain,
-              100 * m.areaFractionOver(a.options.maxStrain), 100 * a.options.maxStrain, m.shape.meanOverDiagonal,
+              100 * over, 100 * a.options.maxStrain, m.shape.meanOverDiagonal,
               m.boundaryGap, r.seconds);
   if (a.options.method != "fl" && a.options.strainMeasure == "triangle" && r.strainMeasure == "edge")
     std::fprintf(stderr,
                  "flatfit: note: method multiscale keeps the limit on edges only; in some direction %.3g %% of "
                  "the pattern's area is over it (max %.4g %%). --method direct keeps it in every triangle.\n",
-                 100 * m.areaFractionOver(a.options.maxStrain), 100 * m.maxPrincipalStrain);
+                 100 * over, 100 * m.maxPrincipalStrain);
 }
 
 // Progress on stderr: on a terminal one line rewritten in place (the stage, the candidate, the

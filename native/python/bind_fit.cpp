@@ -63,10 +63,7 @@ py::dict metricsDict(const Metrics& m, const MatrixX3i& F) {
   d["mean_principal_strain"] = m.meanPrincipalStrain;
   d["principal_strain"] = m.principalStrain;  // #F
   d["pattern_area"] = m.patternArea;          // #F
-  Eigen::VectorXd vertexPrincipal = Eigen::VectorXd::Zero(m.numVertices);  // max over its triangles
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    for (int k = 0; k < 3; ++k) vertexPrincipal[F(f, k)] = std::max(vertexPrincipal[F(f, k)], m.principalStrain[f]);
-  d["vertex_principal_strain"] = vertexPrincipal;
+  d["vertex_principal_strain"] = vertexMaxStrain(m.principalStrain, F, m.numVertices);
   d["vertex_strain"] = vertexMaxStrain(m.edgeStrain, m.edges, m.numVertices);
   d["vertex_distance"] = m.shape.distances;
   d["edges"] = m.edges;

@@ -23,12 +23,6 @@ constexpr int kEdgeDofs = 10;  // v_i (3), v_j (3), u_i (2), u_j (2)
 // far below anything a cutter or a renderer shows (the sleeve at 5 %: E / diagonal 6e-6).
 constexpr double kNegligibleFit = 1e-6;
 
-double signedArea(const MatrixX2d& U, const MatrixX3i& F, int f) {
-  const Eigen::Vector2d a = U.row(F(f, 1)) - U.row(F(f, 0));
-  const Eigen::Vector2d b = U.row(F(f, 2)) - U.row(F(f, 0));
-  return 0.5 * (a.x() * b.y() - a.y() * b.x());
-}
-
 class Solver {
  public:
   Solver(const Patch& P, const ClosestPointQuery& onP, const MatrixX3d& V, const MatrixX2d& U,
@@ -65,7 +59,7 @@ class Solver {
     sign_.resize(P.numFaces());
     minArea_.resize(P.numFaces());
     for (int f = 0; f < P.numFaces(); ++f) {
-      const double a = signedArea(U, P.F, f);
+      const double a = patternSignedArea(U, P.F, f);
       sign_[f] = a < 0 ? -1 : 1;
       minArea_[f] = 1e-3 * std::abs(a);
       area0_.push_back(std::abs(a));
@@ -134,13 +128,7 @@ class Solver {
     // The guarded triangles: those facing like P now (the reference moves with the closest
     // points, so the current state always passes the guard).
     upright_.resize(P_.numFaces());
-    for (int f = 0; f < P_.numFaces(); ++f) upright_[f] = faceNormal(V_, f).dot(reference_[f]) > 0;
-  }
-
-  Eigen::Vector3d faceNormal(const MatrixX3d& V, int f) const {
-    const Eigen::Vector3d a = V.row(P_.F(f, 1)) - V.row(P_.F(f, 0));
-    const Eigen::Vector3d b = V.row(P_.F(f, 2)) - V.row(P_.F(f, 0));
-    return a.cross(b);
+    for (int f = 0; f < P_.numFaces(); ++f) upright_[f] = triangleNormal(V_, P_.F, f).dot(reference_[f]) > 0;
   }
 
   double fitEnergy(const MatrixX3d& V) const {
@@ -155,9 +143,9 @@ class Solver {
   // t f + barrier; +inf outside the limit or with a flipped (or collapsing) triangle of D.
   double objective(const MatrixX3d& V, const MatrixX2d& U, double t) const {
     for (int f = 0; f < P_.numFaces(); ++f)
-      if (!(sign_[f] * signedArea(U, P_.F, f) > minArea_[f])) return kInf;
+      if (!(sign_[f] * patternSignedArea(U, P_.F, f) > minArea_[f])) return kInf;
     for (int f = 0; f < P_.numFaces(); ++f)
-      if (upright_[f] && !(faceNormal(V, f).dot(reference_[f]) > 0)) return kInf;
+      if (upright_[f] && !(triangleNormal(V, P_.F, f).dot(reference_[f]) > 0)) return kInf;
     const MatrixX2i& E = P_.topology.edges;
     const double s2 = limit_ * limit_;
     double barrier = 0;
@@ -211,7 +199,7 @@ class Solver {
   double shapeEnergy(const MatrixX2d& U) const {
     double e = 0;
     for (int f = 0; f < P_.numFaces(); ++f) {
-      const double l = std::log(sign_[f] * signedArea(U, P_.F, f) / area0_[f]);
+      const double l = std::log(sign_[f] * patternSignedArea(U, P_.F, f) / area0_[f]);
       e += o_.shapeWeight * l * l;
     }
     return e;
@@ -219,7 +207,7 @@ class Solver {
 
   // cos of the angle between triangle f of M and its reference normal.
   double facing(const MatrixX3d& V, int f) const {
-    const Eigen::Vector3d n = faceNormal(V, f);
+    const Eigen::Vector3d n = triangleNormal(V, P_.F, f);
     return n.dot(reference_[f]) / n.norm();
   }
 
@@ -375,7 +363,7 @@ class Solver {
     if (o_.shapeWeight > 0) {
       const int nInt3 = 3 * static_cast<int>(interior.size());
       for (int f = 0; f < P_.numFaces(); ++f) {
-        const double area = sign_[f] * signedArea(U_, P_.F, f);
+        const double area = sign_[f] * patternSignedArea(U_, P_.F, f);
         const double l = std::log(area / area0_[f]);
         // d area / d u_k = sign/2 * perp(u_{k+2} - u_{k+1}) (counter-clockwise corners)
         Eigen::Matrix<double, 6, 1> dA;

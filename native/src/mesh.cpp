@@ -113,6 +113,18 @@ double surfaceArea(const MatrixX3d& V, const MatrixX3i& F) {
   return a;
 }
 
+double patternSignedArea(const MatrixX2d& U, const MatrixX3i& F, int f) {
+  const Eigen::Vector2d a = U.row(F(f, 1)) - U.row(F(f, 0));
+  const Eigen::Vector2d b = U.row(F(f, 2)) - U.row(F(f, 0));
+  return 0.5 * (a.x() * b.y() - a.y() * b.x());
+}
+
+Eigen::Vector3d triangleNormal(const MatrixX3d& V, const MatrixX3i& F, int f) {
+  const Eigen::Vector3d a = V.row(F(f, 1)) - V.row(F(f, 0));
+  const Eigen::Vector3d b = V.row(F(f, 2)) - V.row(F(f, 0));
+  return a.cross(b);
+}
+
 double boundaryLength(const MatrixX3d& V, const std::vector<int>& loop) {
   double l = 0;
   for (std::size_t i = 0; i < loop.size(); ++i)

@@ -147,11 +147,21 @@ Eigen::VectorXd edgeStrains(const MatrixX3d& V, const MatrixX2d& U, const Matrix
   return s;
 }
 
-Eigen::VectorXd vertexMaxStrain(const Eigen::VectorXd& strains, const MatrixX2i& edges, int nv) {
+// Per-vertex maximum of the values of the rows (edges or faces) of `cells` it is in.
+template <typename Cells>
+Eigen::VectorXd vertexMax(const Eigen::VectorXd& values, const Cells& cells, int nv) {
   Eigen::VectorXd out = Eigen::VectorXd::Zero(nv);
-  for (int e = 0; e < edges.rows(); ++e)
-    for (int k = 0; k < 2; ++k) out[edges(e, k)] = std::max(out[edges(e, k)], strains[e]);
+  for (Eigen::Index c = 0; c < cells.rows(); ++c)
+    for (Eigen::Index k = 0; k < cells.cols(); ++k) out[cells(c, k)] = std::max(out[cells(c, k)], values[c]);
   return out;
+}
+
+Eigen::VectorXd vertexMaxStrain(const Eigen::VectorXd& strains, const MatrixX2i& edges, int nv) {
+  return vertexMax(strains, edges, nv);
+}
+
+Eigen::VectorXd vertexMaxStrain(const Eigen::VectorXd& strains, const MatrixX3i& faces, int nv) {
+  return vertexMax(strains, faces, nv);
 }
 
 Eigen::VectorXd mixedVoronoiAreas(const MatrixX3d& V, const MatrixX3i& F) {
@@ -230,10 +240,7 @@ Eigen::VectorXd trianglePrincipalStrains(const MatrixX3d& V, const MatrixX2d& U,
 
 Eigen::VectorXd patternAreas(const MatrixX2d& U, const MatrixX3i& F) {
   Eigen::VectorXd area(F.rows());
-  for (int f = 0; f < F.rows(); ++f) {
-    const Eigen::RowVector2d w1 = U.row(F(f, 1)) - U.row(F(f, 0)), w2 = U.row(F(f, 2)) - U.row(F(f, 0));
-    area[f] = 0.5 * std::abs(w1.x() * w2.y() - w1.y() * w2.x());
-  }
+  for (int f = 0; f < F.rows(); ++f) area[f] = std::abs(patternSignedArea(U, F, f));
   return area;
 }
 

@@ -34,15 +34,6 @@ FaceResidual faceResidual(const MatrixX3d& V, const MatrixX2d& U, const MatrixX3
   return out;
 }
 
-double signedArea2(const MatrixX2d& U, const MatrixX3i& F, int f) {
-  const Eigen::Vector2d a = U.row(F(f, 1)) - U.row(F(f, 0)), b = U.row(F(f, 2)) - U.row(F(f, 0));
-  return a.x() * b.y() - a.y() * b.x();
-}
-
-Eigen::Vector3d faceNormal(const MatrixX3d& V, const MatrixX3i& F, int f) {
-  return (V.row(F(f, 1)) - V.row(F(f, 0))).cross(V.row(F(f, 2)) - V.row(F(f, 0))).transpose();
-}
-
 class Projector {
  public:
   Projector(const MatrixX3d& V, const MatrixX2d& U, const MatrixX3i& F, const std::vector<char>& fixed,
@@ -63,7 +54,7 @@ class Projector {
     sign_.resize(F.rows());
     minArea_.resize(F.rows());
     for (int f = 0; f < F.rows(); ++f) {
-      const double a = signedArea2(U, F, f);
+      const double a = patternSignedArea(U, F, f);
       if (!(std::abs(a) > 0))
         throw std::invalid_argument("projectPrincipalStrain: pattern triangle " + std::to_string(f) +
                                     " has zero area");
@@ -117,7 +108,7 @@ class Projector {
   double objective(const MatrixX3d& V, const MatrixX2d& U) const {
     double sum = 0;
     for (int f = 0; f < F_.rows(); ++f) {
-      if (!(sign_[f] * signedArea2(U, F_, f) > minArea_[f])) return HUGE_VAL;
+      if (!(sign_[f] * patternSignedArea(U, F_, f) > minArea_[f])) return HUGE_VAL;
       const FaceResidual fr = faceResidual(V, U, F_, f, lo_, hi_, false);
       sum += 0.5 * weight_[f] * (fr.r[0] * fr.r[0] + fr.r[1] * fr.r[1]);
     }
@@ -206,7 +197,7 @@ class Projector {
   // No triangle of M turns over within the step.
   bool keepsFacing(const MatrixX3d& V) const {
     for (int f = 0; f < F_.rows(); ++f)
-      if (!(faceNormal(V, F_, f).dot(faceNormal(V_, F_, f)) > 0)) return false;
+      if (!(triangleNormal(V, F_, f).dot(triangleNormal(V_, F_, f)) > 0)) return false;
     return true;
   }
 

@@ -100,5 +100,9 @@ Patch makePatch(const MatrixX3d& V, const MatrixX3i& F);  // throws MeshError
 double boundingBoxDiagonal(const MatrixX3d& V);
 double surfaceArea(const MatrixX3d& V, const MatrixX3i& F);
 double boundaryLength(const MatrixX3d& V, const std::vector<int>& loop);
+// Signed area of triangle f of the pattern U (> 0 counter-clockwise).
+double patternSignedArea(const MatrixX2d& U, const MatrixX3i& F, int f);
+// (x1 - x0) x (x2 - x0) of triangle f of V: its normal times twice its area.
+Eigen::Vector3d triangleNormal(const MatrixX3d& V, const MatrixX3i& F, int f);
 
 }  // namespace flatfit

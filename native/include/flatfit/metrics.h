@@ -36,8 +36,9 @@ Eigen::VectorXd trianglePrincipalStrains(const MatrixX3d& V, const MatrixX2d& U,
 // Unsigned area of each pattern triangle.
 Eigen::VectorXd patternAreas(const MatrixX2d& U, const MatrixX3i& F);
 
-// Per-vertex maximum of its edges' strains (for strain colours).
+// Per-vertex maximum of its edges' strains, or of its triangles' (for strain colours).
 Eigen::VectorXd vertexMaxStrain(const Eigen::VectorXd& strains, const MatrixX2i& edges, int numVertices);
+Eigen::VectorXd vertexMaxStrain(const Eigen::VectorXd& strains, const MatrixX3i& faces, int numVertices);
 
 // Mixed Voronoi area of each vertex (Meyer et al. 2002, obtuse triangles split 1/2, 1/4, 1/4).
 Eigen::VectorXd mixedVoronoiAreas(const MatrixX3d& V, const MatrixX3i& F);
