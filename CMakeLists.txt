@@ -87,7 +87,7 @@ if(FLATFIT_BUILD_BENCH)
     add_executable(${name} ${src})
     target_link_libraries(${name} PRIVATE flatfit)
     target_compile_definitions(${name} PRIVATE
-      FLATFIT_BENCH_SAMPLES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../shared/samples")
+      FLATFIT_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")  # bench_samples.h: where the collection is
   endforeach()
 endif()
 

@@ -1,6 +1,6 @@
-// Where the benchmarks find their sample collection: $FLATFIT_BENCH_SAMPLES, else the folder the
-// build names (FLATFIT_BENCH_SAMPLES_DIR, the team's collection beside the repository). A benchmark
-// whose collection is absent says so and exits 0: a user's clone has only samples/.
+// Where the benchmarks find their sample collection: $FLATFIT_BENCH_SAMPLES, else the team's
+// collection beside the repository (as bench/collection.py). A benchmark whose collection is
+// absent says so and exits 0: a user's clone has only samples/.
 #pragma once
 
 #include <cstdio>
@@ -10,7 +10,7 @@
 
 inline std::string benchSamplesDir() {
   const char* dir = std::getenv("FLATFIT_BENCH_SAMPLES");
-  return dir && *dir ? dir : FLATFIT_BENCH_SAMPLES_DIR;
+  return dir && *dir ? dir : std::string(FLATFIT_SOURCE_DIR) + "/../shared/samples";
 }
 
 // False (after a skip message naming `bench`) where the collection or one of `files` is absent.
