@@ -269,6 +269,10 @@ FitResult fitEdges(const Patch& P, const FitOptions& options, const ProgressCall
                    const ClosestPointQuery* target);
 void keepPrincipalStrain(const Patch& P, const FitOptions& options, const ProgressCallback& callback,
                          const ClosestPointQuery* target, FitResult& r);
+FitResult fitWithinReach(const Patch& P, const FitOptions& options, const ProgressCallback& callback,
+                         const ClosestPointQuery* target, bool& reached);
+void polishWithinPrincipal(const Patch& P, const ClosestPointQuery& onP, const ConstrainedFitOptions& co,
+                           const Progress& progress, FitResult& r);
 
 }  // namespace
 
@@ -313,11 +317,20 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
   edges.strainMeasure = "edge";
   const bool multiscale = options.method == "multiscale" ||
                           (options.method == "auto" && P.numFaces() > options.multiscaleAboveFaces);
+  FitResult tried;
+  if (options.method == "auto" && options.strainMeasure == "triangle" && !multiscale) {
+    bool reached = false;
+    tried = fitWithinReach(P, options, callback, target, reached);
+    if (reached) return requireFinite(std::move(tried));
+  }
   FitResult r = fitEdges(P, edges, callback, target);
   r.strainMeasure = "edge";
-  if (options.method == "fl" || options.strainMeasure == "edge" || multiscale) return r;
-  keepPrincipalStrain(P, options, callback, target, r);
-  r.strainMeasure = "triangle";
+  if (options.method != "fl" && options.strainMeasure == "triangle" && !multiscale) {
+    keepPrincipalStrain(P, options, callback, target, r);
+    r.strainMeasure = "triangle";
+  }
+  r.stages.insert(r.stages.begin(), tried.stages.begin(), tried.stages.end());
+  r.seconds += tried.seconds;
   return requireFinite(std::move(r));
 }
 
@@ -583,19 +596,69 @@ void keepPrincipalStrain(const Patch& P, const FitOptions& options, const Progre
       throw FitError(s.str(), std::make_shared<const FitResult>(std::move(best)));
     }
   }
-  if (co.stages > 0) {
-    const auto t0 = Clock::now();
-    const ConstrainedFitResult c = fitWithinStrain(P, onP, V, U, co, progress.forCandidate(0, 1));
-    if (checkPattern(c.U, P.F).valid() && c.maxPrincipalStrain <= options.maxStrain) {
-      V = c.V;
-      U = c.U;
-    }
-    r.stages.push_back(measure("constrained_fit_principal", c.iterations, secondsSince(t0), P, onP, V, U, threads));
-    r.stages.back().maxStrain = maxPrincipalStrain(V, U, P.F);
-  }
   r.V = V;
   r.U = U;
+  polishWithinPrincipal(P, onP, co, progress, r);
   r.seconds += secondsSince(start);
+}
+
+// The constrained fitting with the principal barrier (co.principal) of r, a pair strictly within
+// its band, kept where it keeps every promise; adds its stage to r.stages.
+void polishWithinPrincipal(const Patch& P, const ClosestPointQuery& onP, const ConstrainedFitOptions& co,
+                           const Progress& progress, FitResult& r) {
+  if (co.stages <= 0) return;
+  const auto t0 = Clock::now();
+  const ConstrainedFitResult c = fitWithinStrain(P, onP, r.V, r.U, co, progress.forCandidate(0, 1));
+  if (checkPattern(c.U, P.F).valid() && c.maxPrincipalStrain <= co.maxStrain) {
+    r.V = c.V;
+    r.U = c.U;
+  }
+  r.stages.push_back(measure("constrained_fit_principal", c.iterations, secondsSince(t0), P, onP, r.V, r.U, co.threads));
+  r.stages.back().maxStrain = maxPrincipalStrain(r.V, r.U, P.F);
+}
+
+// Method auto's first try, on P's own mesh: P's layout, then the strain-limited local/global
+// fit (strain_limiting.h) from P. Where that brings every triangle strictly within the
+// constrained fitting's band with a valid pattern, the constrained fitting polishes it and
+// `reached` is set; otherwise the result holds only the stages it ran (the caller then runs the
+// paper's pipeline and reports them first).
+FitResult fitWithinReach(const Patch& P, const FitOptions& options, const ProgressCallback& callback,
+                         const ClosestPointQuery* target, bool& reached) {
+  const auto start = Clock::now();
+  const Progress progress(callback);
+  const int threads = runThreads(options);
+  std::unique_ptr<ClosestPointQuery> own;
+  if (!target) own = std::make_unique<ClosestPointQuery>(P.V, P.F);
+  const ClosestPointQuery& onP = target ? *target : *own;
+  reached = false;
+  FitResult r;
+  r.F = P.F;
+  r.strainMeasure = "triangle";
+  auto t0 = Clock::now();
+  const LayoutResult layout = layoutPattern(P.V, P.F, options.layout, progress);
+  r.stages.push_back(measured("layout", layout.iterations, secondsSince(t0), P, 0, P.V, layout.U));
+  r.stages.back().maxStrain = maxPrincipalStrain(P.V, layout.U, P.F);
+  if (layout.flippedTriangles == 0) {
+    StrainLimitOptions so = options.strainLimit;
+    so.maxStrain = options.maxStrain;
+    so.threads = threads;
+    t0 = Clock::now();
+    const StrainLimitResult sl = fitStrainLimited(P, onP, P.V, layout.U, so, progress);
+    r.stages.push_back(measure("strain_limit", sl.iterations, secondsSince(t0), P, onP, sl.V, sl.U, threads));
+    r.stages.back().maxStrain = sl.maxStrain;
+    reached = sl.maxStrain < (1 - options.constrainedFit.margin) * options.maxStrain && checkPattern(sl.U, P.F).valid();
+    if (reached) {
+      r.V = sl.V;
+      r.U = sl.U;
+      ConstrainedFitOptions co = options.constrainedFit;
+      co.maxStrain = options.maxStrain;
+      co.principal = true;
+      co.threads = threads;
+      polishWithinPrincipal(P, onP, co, progress, r);
+    }
+  }
+  r.seconds = secondsSince(start);
+  return r;
 }
 
 }  // namespace

@@ -39,6 +39,7 @@
 #include "flatfit/principal_strain.h"
 #include "flatfit/progress.h"
 #include "flatfit/relax.h"
+#include "flatfit/strain_limiting.h"
 
 namespace flatfit {
 
@@ -75,6 +76,11 @@ struct FitOptions {
   // minutes without reaching the limit.
   std::string strainMeasure = "triangle";
   PrincipalStrainOptions principal;  // the projection; its maxStrain is set from `maxStrain`
+  // Method "auto" (up to multiscaleAboveFaces, triangle measure) first fits on P's own mesh: P's
+  // layout, the strain-limited local/global fit from P (strain_limiting.h; its maxStrain is set
+  // from `maxStrain`), then the constrained fitting. Where the local/global fit does not bring
+  // every triangle within the limit, the paper's pipeline (method direct) runs as before.
+  StrainLimitOptions strainLimit;
   FlMeshOptions flMesh;           // FL-mesh processing
   int flFinishIterations = 100;   // relaxation steps that finish a stalled FL mesh (0: none)
   LayoutOptions layout;           // planar layout of the FL mesh

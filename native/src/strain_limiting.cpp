@@ -1,0 +1,260 @@
+#include "flatfit/strain_limiting.h"
+
+#include <Eigen/Geometry>
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <vector>
+
+#include "flatfit/closest_point.h"
+#include "flatfit/metrics.h"
+
+namespace flatfit {
+namespace {
+
+using Matrix32d = Eigen::Matrix<double, 3, 2>;
+using Matrix23d = Eigen::Matrix<double, 2, 3>;
+using SparseMatrix = Eigen::SparseMatrix<double>;
+
+Eigen::Matrix2d rotation(double angle) {
+  const double c = std::cos(angle), s = std::sin(angle);
+  Eigen::Matrix2d r;
+  r << c, -s, s, c;
+  return r;
+}
+
+// K = R(phi) diag(s1, s2) R(theta) with s1 >= |s2| (s2 < 0 where K reflects): the closed-form
+// SVD of a 2 by 2 matrix with the reflection kept in the second singular value.
+struct SignedSvd2 {
+  double s1, s2, phi, theta;
+};
+
+SignedSvd2 signedSvd(const Eigen::Matrix2d& K) {
+  const double e = (K(0, 0) + K(1, 1)) / 2, f = (K(0, 0) - K(1, 1)) / 2;
+  const double g = (K(1, 0) + K(0, 1)) / 2, h = (K(1, 0) - K(0, 1)) / 2;
+  const double q = std::hypot(e, h), r = std::hypot(f, g);
+  const double a1 = std::atan2(g, f), a2 = std::atan2(h, e);
+  return {q + r, q - r, (a2 + a1) / 2, (a2 - a1) / 2};
+}
+
+// The cotangent weights of P's triangles: w(f, k) = cot(angle at corner k) / 2 for the edge
+// opposite corner k, and the Laplacian they assemble.
+Eigen::MatrixX3d cotangentWeights(const MatrixX3d& V, const MatrixX3i& F) {
+  Eigen::MatrixX3d w(F.rows(), 3);
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3d a = V.row(F(f, (k + 1) % 3)) - V.row(F(f, k));
+      const Eigen::Vector3d b = V.row(F(f, (k + 2) % 3)) - V.row(F(f, k));
+      w(f, k) = a.dot(b) / a.cross(b).norm() / 2;
+    }
+  return w;
+}
+
+class LocalGlobal {
+ public:
+  LocalGlobal(const Patch& P, const ClosestPointQuery& onP, const MatrixX3d& V0, const MatrixX2d& U0,
+              const StrainLimitOptions& o)
+      : P_(P), onP_(onP), o_(o), V_(V0), U_(U0) {
+    const int n = P.numVertices();
+    const Eigen::Index nf = P.F.rows();
+    weights_ = cotangentWeights(P.V, P.F);
+    refNormal_.resize(nf, 3);
+    for (Eigen::Index f = 0; f < nf; ++f) refNormal_.row(f) = triangleNormal(P.V, P.F, static_cast<int>(f));
+    const Eigen::VectorXd areas = mixedVoronoiAreas(P.V, P.F);
+    area_ = areas / areas.mean();
+    lo_ = 1 - o.target * o.maxStrain;
+    hi_ = 1 + o.target * o.maxStrain;
+    T_.resize(nf);
+    S_.resize(nf);
+
+    // Unknown numbering: M's interior vertices for the M step, every vertex but the first
+    // boundary one (the translation gauge) for the D step.
+    const Topology& topo = P.topology;
+    mIndex_.assign(n, -1);
+    for (int v : topo.interiorVertices) mIndex_[v] = numM_++;
+    pinned_ = topo.boundaryLoop.front();
+    dIndex_.assign(n, -1);
+    for (int v = 0; v < n; ++v)
+      if (v != pinned_) dIndex_[v] = numD_++;
+
+    std::vector<Eigen::Triplet<double>> tm, td;
+    for (Eigen::Index f = 0; f < nf; ++f)
+      for (int k = 0; k < 3; ++k) {
+        const int i = P.F(f, (k + 1) % 3), j = P.F(f, (k + 2) % 3);
+        const double w = weights_(f, k);
+        addEdge(tm, mIndex_, i, j, w);
+        addEdge(td, dIndex_, i, j, w);
+      }
+    for (int v : topo.interiorVertices) tm.emplace_back(mIndex_[v], mIndex_[v], o.closeness * area_[v]);
+    factorise(solveM_, numM_, tm);
+    factorise(solveD_, numD_, td);
+  }
+
+  // The maps T_f (and T_f^+) of the current (M, D); returns the max principal strain of (M, D)
+  // (a triangle turned over counts as more than 100 %).
+  double local() {
+    double worst = 0;
+    for (Eigen::Index f = 0; f < P_.F.rows(); ++f) {
+      const int a = P_.F(f, 0), b = P_.F(f, 1), c = P_.F(f, 2);
+      const Eigen::Vector3d e1 = V_.row(b) - V_.row(a), e2 = V_.row(c) - V_.row(a);
+      Eigen::Matrix2d W;
+      W.col(0) = U_.row(b) - U_.row(a);
+      W.col(1) = U_.row(c) - U_.row(a);
+      // M's triangle plane, oriented like P's face.
+      Eigen::Vector3d n = e1.cross(e2);
+      const Eigen::Vector3d ref = refNormal_.row(f);
+      if (n.dot(ref) < 0) n = -n;
+      if (!(n.norm() > 0)) n = ref;
+      n.normalize();
+      Eigen::Vector3d b1 = e1.norm() > 0 ? Eigen::Vector3d(e1.normalized()) : n.unitOrthogonal();
+      Matrix32d B;
+      B.col(0) = b1;
+      B.col(1) = n.cross(b1);
+      Eigen::Matrix2d X = B.transpose() * (Matrix32d() << e1, e2).finished();
+      const double det = W.determinant();
+      Eigen::Matrix2d adj;
+      adj << W(1, 1), -W(0, 1), -W(1, 0), W(0, 0);
+      Eigen::Matrix2d K = X * adj;
+      const double scale = std::abs(det) > 1e-12 * W.squaredNorm() ? det : K.norm() / std::sqrt(2.0);
+      K /= scale > 0 || scale < 0 ? scale : 1;
+      const SignedSvd2 svd = signedSvd(K);
+      worst = std::max({worst, std::abs(svd.s1 - 1), svd.s2 > 0 ? std::abs(svd.s2 - 1) : 1 - svd.s2});
+      const double c1 = std::clamp(svd.s1, lo_, hi_), c2 = std::clamp(svd.s2, lo_, hi_);
+      const Eigen::Matrix2d Rp = rotation(svd.phi), Rt = rotation(svd.theta);
+      T_[f] = B * (Rp * Eigen::Vector2d(c1, c2).asDiagonal() * Rt);
+      S_[f] = Rt.transpose() * Eigen::Vector2d(1 / c1, 1 / c2).asDiagonal() * Rp.transpose() * B.transpose();
+    }
+    return worst;
+  }
+
+  void stepD() {
+    MatrixX2d b = MatrixX2d::Zero(U_.rows(), 2);
+    forEachEdge([&](Eigen::Index f, int i, int j, double w) {
+      const Eigen::Vector2d d = S_[f] * (V_.row(i) - V_.row(j)).transpose();
+      b.row(i) += w * d.transpose();
+      b.row(j) -= w * d.transpose();
+    });
+    // Move the pinned vertex's couplings to the right-hand side.
+    Eigen::MatrixX2d rhs(numD_, 2);
+    for (Eigen::Index v = 0; v < U_.rows(); ++v)
+      if (dIndex_[v] >= 0) rhs.row(dIndex_[v]) = b.row(v);
+    forEachEdge([&](Eigen::Index, int i, int j, double w) {
+      if (i == pinned_ && dIndex_[j] >= 0) rhs.row(dIndex_[j]) += w * U_.row(i);
+      if (j == pinned_ && dIndex_[i] >= 0) rhs.row(dIndex_[i]) += w * U_.row(j);
+    });
+    const Eigen::MatrixX2d u = solveD_.solve(rhs);
+    for (Eigen::Index v = 0; v < U_.rows(); ++v)
+      if (dIndex_[v] >= 0) U_.row(v) = u.row(dIndex_[v]);
+  }
+
+  // Returns E(M, P) before the step (closest points of the current M).
+  double stepM() {
+    closest_ = onP_.queryAll(V_, o_.threads, closest_);
+    double e = 0;
+    for (Eigen::Index v = 0; v < V_.rows(); ++v) e += area_[v] * closest_[v].distance;
+    e /= static_cast<double>(V_.rows());
+    if (numM_ == 0) return e;
+    MatrixX3d b = MatrixX3d::Zero(V_.rows(), 3);
+    forEachEdge([&](Eigen::Index f, int i, int j, double w) {
+      const Eigen::Vector3d d = T_[f] * (U_.row(i) - U_.row(j)).transpose();
+      b.row(i) += w * d.transpose();
+      b.row(j) -= w * d.transpose();
+    });
+    Eigen::MatrixX3d rhs(numM_, 3);
+    for (Eigen::Index v = 0; v < V_.rows(); ++v)
+      if (mIndex_[v] >= 0) rhs.row(mIndex_[v]) = b.row(v) + o_.closeness * area_[v] * closest_[v].point.transpose();
+    forEachEdge([&](Eigen::Index, int i, int j, double w) {
+      if (mIndex_[i] < 0 && mIndex_[j] >= 0) rhs.row(mIndex_[j]) += w * V_.row(i);
+      if (mIndex_[j] < 0 && mIndex_[i] >= 0) rhs.row(mIndex_[i]) += w * V_.row(j);
+    });
+    const Eigen::MatrixX3d x = solveM_.solve(rhs);
+    for (Eigen::Index v = 0; v < V_.rows(); ++v)
+      if (mIndex_[v] >= 0) V_.row(v) = x.row(mIndex_[v]);
+    return e;
+  }
+
+  const MatrixX3d& V() const { return V_; }
+  const MatrixX2d& U() const { return U_; }
+
+ private:
+  static void factorise(Eigen::SimplicialLDLT<SparseMatrix>& solver, int n,
+                        const std::vector<Eigen::Triplet<double>>& t) {
+    if (n == 0) return;
+    SparseMatrix A(n, n);
+    A.setFromTriplets(t.begin(), t.end());
+    solver.compute(A);
+    if (solver.info() != Eigen::Success)
+      throw std::runtime_error("fitStrainLimited: the cotangent Laplacian of P is not positive definite");
+  }
+
+  static void addEdge(std::vector<Eigen::Triplet<double>>& t, const std::vector<int>& index, int i, int j,
+                      double w) {
+    const int a = index[i], b = index[j];
+    if (a >= 0) t.emplace_back(a, a, w);
+    if (b >= 0) t.emplace_back(b, b, w);
+    if (a >= 0 && b >= 0) {
+      t.emplace_back(a, b, -w);
+      t.emplace_back(b, a, -w);
+    }
+  }
+
+  template <class Fn>
+  void forEachEdge(Fn&& fn) const {
+    for (Eigen::Index f = 0; f < P_.F.rows(); ++f)
+      for (int k = 0; k < 3; ++k) fn(f, P_.F(f, (k + 1) % 3), P_.F(f, (k + 2) % 3), weights_(f, k));
+  }
+
+  const Patch& P_;
+  const ClosestPointQuery& onP_;
+  const StrainLimitOptions& o_;
+  MatrixX3d V_;
+  MatrixX2d U_;
+  Eigen::MatrixX3d weights_, refNormal_;
+  Eigen::VectorXd area_;
+  double lo_, hi_;
+  std::vector<Matrix32d> T_;
+  std::vector<Matrix23d> S_;
+  std::vector<int> mIndex_, dIndex_;
+  int numM_ = 0, numD_ = 0, pinned_ = 0;
+  Eigen::SimplicialLDLT<SparseMatrix> solveM_, solveD_;
+  std::vector<ClosestPoint> closest_;
+};
+
+}  // namespace
+
+StrainLimitResult fitStrainLimited(const Patch& P, const ClosestPointQuery& onP, const MatrixX3d& V0, const MatrixX2d& U0,
+                                   const StrainLimitOptions& options, const Progress& progress) {
+  if (U0.rows() != P.V.rows()) throw std::invalid_argument("fitStrainLimited: U0 must have one row per vertex of P");
+  LocalGlobal lg(P, onP, V0, U0, options);
+  double meanEdge = 0;
+  const MatrixX2i& edges = P.topology.edges;
+  for (Eigen::Index e = 0; e < edges.rows(); ++e) meanEdge += (P.V.row(edges(e, 0)) - P.V.row(edges(e, 1))).norm();
+  meanEdge /= static_cast<double>(std::max<Eigen::Index>(1, edges.rows()));
+  const double accept = (1 - options.margin) * options.maxStrain;
+
+  StrainLimitResult r;
+  std::vector<double> history;  // E before each M step
+  for (int it = 0;; ++it) {
+    const double strain = lg.local();
+    const int k = static_cast<int>(history.size());
+    if (strain <= accept && it >= options.minIterations && k > options.window &&
+        std::abs(history[k - 1] - history[k - 1 - options.window]) < options.tolerance * meanEdge) {
+      r.converged = true;
+      break;
+    }
+    if (it == options.maxIterations) break;
+    progress.report("strain_limit", static_cast<double>(it) / options.maxIterations);
+    lg.stepD();
+    lg.local();
+    history.push_back(lg.stepM());
+    r.iterations = it + 1;
+  }
+  r.V = lg.V();
+  r.U = lg.U();
+  const Eigen::VectorXd s = trianglePrincipalStrains(r.V, r.U, P.F);
+  r.maxStrain = s.size() ? s.maxCoeff() : 0;
+  return r;
+}
+
+}  // namespace flatfit
