@@ -140,7 +140,7 @@ TEST(Cli, FitSvgIsInMillimetresAndWarnsAboutImplausibleSizes) {
 // line per candidate and stage (a small patch printed 525 before).
 TEST(Cli, ProgressInALogIsALinePerStage) {
   const CliRun r = runCli("fit " + test::samplePath("animal_spot_side.obj") + " -o " + tempPath("progress.obj") +
-                          " --perturbations 4");
+                          " --method direct --perturbations 4");
   ASSERT_EQ(r.status, 0) << r.output;
   std::istringstream lines(r.output);
   std::set<std::string> stages;

@@ -30,6 +30,7 @@ TEST_P(PipelineLimits, DirectFitKeepsItsPromisesAndBeatsTheFlBaseline) {
   const double limit = GetParam();
   const Patch P = test::loadSample("garment_tshirt_front_diffavatar.obj");
   FitOptions o;
+  o.method = "direct";
   o.maxStrain = limit;
   o.perturbations = 0;
   const FitResult r = fit(P, o);
@@ -43,6 +44,66 @@ TEST_P(PipelineLimits, DirectFitKeepsItsPromisesAndBeatsTheFlBaseline) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Limits, PipelineLimits, ::testing::Values(0.01, 0.05, 0.10));
+
+std::vector<std::string> stageNames(const FitResult& r) {
+  std::vector<std::string> names;
+  for (const StageReport& s : r.stages) names.push_back(s.name);
+  return names;
+}
+
+double errorOverDiagonal(const Patch& P, const FitResult& r) {
+  return evaluateResult(P, ClosestPointQuery(P.V, P.F), r.V, r.U, r.F).shape.meanOverDiagonal;
+}
+
+// A panel whose own mesh can be brought within the limit (strain_limiting.h) is fitted there,
+// without the paper's candidates, and ends nearly on P.
+TEST(Pipeline, AutoFitsAPanelWithinReachOnItsOwnMesh) {
+  const Patch P = test::loadSample("garment_tshirt_back_diffavatar.obj");
+  FitOptions o;
+  const FitResult r = fit(P, o);
+  EXPECT_EQ(stageNames(r), (std::vector<std::string>{"layout", "strain_limit", "constrained_fit_principal"}));
+  EXPECT_EQ(r.F, P.F);
+  EXPECT_EQ(r.strainMeasure, "triangle");
+  expectPromisesKept(P, r, o.maxStrain);
+  FitOptions fl;
+  fl.method = "fl";
+  EXPECT_LT(errorOverDiagonal(P, r), 1e-3 * errorOverDiagonal(P, fit(P, fl)));  // measured 7e-6
+}
+
+// Where the limit is out of reach of P's own mesh, auto is method direct, bitwise, after
+// reporting the try.
+TEST(Pipeline, AutoIsTheDirectMethodWhereTheLimitIsOutOfReach) {
+  const Patch P = test::loadSample("animal_spot_side.obj");
+  FitOptions o;
+  o.maxStrain = 0.01;
+  o.perturbations = 2;
+  const FitResult r = fit(P, o);
+  o.method = "direct";
+  const FitResult direct = fit(P, o);
+  EXPECT_EQ(r.V, direct.V);
+  EXPECT_EQ(r.U, direct.U);
+  const std::vector<std::string> names = stageNames(r);
+  ASSERT_EQ(names.size(), direct.stages.size() + 2);
+  EXPECT_EQ(names[0], "layout");
+  EXPECT_EQ(names[1], "strain_limit");
+  EXPECT_EQ(names[2], direct.stages[0].name);
+}
+
+// A looser limit never fits worse: E / diagonal at 10 % <= at 5 % <= at 1 %.
+TEST(Pipeline, ALooserLimitNeverFitsWorse) {
+  const Patch P = test::loadSample("animal_spot_side.obj");
+  double previous = 1;
+  for (double limit : {0.01, 0.05, 0.10}) {
+    FitOptions o;
+    o.maxStrain = limit;
+    o.perturbations = 2;
+    const FitResult r = fit(P, o);
+    expectPromisesKept(P, r, limit);
+    const double e = errorOverDiagonal(P, r);
+    EXPECT_LE(e, previous) << limit;
+    previous = e;
+  }
+}
 
 // The default promise is per triangle, in every direction, recomputed from the output: on a
 // doubly curved patch at 1 % the paper's edge measure leaves triangles past the limit that the
@@ -141,6 +202,7 @@ TEST(Pipeline, TighteningAheadIsTheCallersTightenFit) {
 TEST(Pipeline, PerturbationNeverLosesAndIsDeterministicAcrossThreadCounts) {
   const Patch P = test::loadSample("animal_spot_side.obj");
   FitOptions o;
+  o.method = "direct";
   o.perturbations = 3;
   o.threads = 1;
   const FitResult one = fit(P, o);
