@@ -136,6 +136,7 @@ def test_pieces_named_after_materials(addon):
 
 def test_two_patch_fit_and_undo(addon):
     obj, _ = two_patch_object("undo2")
+    bpy.context.scene.flatfit.max_strain = 0.1  # both patches are within 0.2 % as they are
     before = full_state(obj.data)
     bpy.ops.ed.undo_push(message="before flatfit")
     assert run_op("flatfit_fit", undo=True)[0] == {'FINISHED'}

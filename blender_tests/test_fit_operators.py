@@ -226,7 +226,7 @@ def test_fl_mesh_on_tshirt_and_undo(addon):
 def test_fit_on_tshirt_and_undo(addon):
     obj = sample_object()
     settings = bpy.context.scene.flatfit
-    settings.max_strain = 5.0
+    settings.max_strain = 2.0  # at 5 % the t-shirt front is within the limit as it is
     before = full_state(obj.data)
     before_world = world_positions(obj)
     bpy.ops.ed.undo_push(message="before flatfit")
@@ -234,7 +234,7 @@ def test_fit_on_tshirt_and_undo(addon):
     assert result == {'FINISHED'}, message
     fit = settings.last_fit
     assert fit.method == "direct"
-    recomputed = check_written(obj, before_world, limit=0.05)
+    recomputed = check_written(obj, before_world, limit=0.02)
     assert fit.num_vertices == 1047 and fit.num_faces == 1972
     assert 0.0 < fit.shape_error_over_diagonal < 0.05
     distance = attribute_values(obj.data.attributes["flatfit_distance"])

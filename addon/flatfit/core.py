@@ -190,7 +190,8 @@ def require_patch(V, F) -> CheckResult:
 FIT_METHODS = ("fl", "direct", "multiscale", "auto")
 # "fl": FL-mesh processing + layout only (strain ~0, larger shape error); "direct": fit + relax
 # to the strain limit; "multiscale": coarse-to-fine for dense patches (paper Sec. 3); "auto":
-# multiscale above a few thousand faces, else direct. A native module built before multiscale
+# multiscale above 20,000 faces; below, a strain-limited fit on P's own mesh first, and direct where
+# that cannot reach the limit. A native module built before multiscale
 # existed knows only "fl" and "direct": there "auto" runs as "direct" (see _native_fit).
 
 

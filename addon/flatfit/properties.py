@@ -136,8 +136,9 @@ class FLATFIT_PG_settings(bpy.types.PropertyGroup):
         description="Sets Max Strain to what the material allows (Custom: your own value)")
     method: EnumProperty(
         name="Method",
-        items=[('AUTO', "Auto", "Multiscale for dense patches (more than 20,000 triangles), "
-                "else Direct"),
+        items=[('AUTO', "Auto", "Multiscale for dense patches (more than 20,000 triangles); "
+                "else a fast strain-limited fit on the mesh itself, and Direct where that "
+                "cannot reach Max Strain"),
                ('DIRECT', "Direct", "Fit every vertex directly (paper Sec. 2); patches up to a "
                 "few thousand faces"),
                ('MULTISCALE', "Multiscale", "Coarse-to-fine: fit a coarse version, then refine "

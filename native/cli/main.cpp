@@ -321,7 +321,8 @@ int main(int argc, char** argv) {
   fitCmd->add_option("-o,--output", fa.output, "result OBJ: v = M, vt = pattern D, f a/a b/b c/c")->required();
   fitCmd->add_option("--method", fa.options.method,
                      "fl (flattenable mesh only), direct, multiscale (coarse-to-fine, dense patches) "
-                     "or auto (multiscale above --multiscale-above faces, else direct)")
+                     "or auto (multiscale above --multiscale-above faces; else a strain-limited fit on P's "
+                     "own mesh, and direct where that cannot reach the limit)")
       ->check(CLI::IsMember({"fl", "direct", "multiscale", "auto"}))
       ->capture_default_str();
   fitCmd->add_option("--multiscale-above", fa.options.multiscaleAboveFaces,

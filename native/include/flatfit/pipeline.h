@@ -13,6 +13,12 @@
 //                  all miss the limit still gets its FL mesh (FitResult::flMeshWon says so).
 //                  Finally the winner (fit or FL mesh) goes through the strain-constrained
 //                  fitting (constrained_fit.h), kept where it lowers E with a valid pattern.
+// method "auto":   "multiscale" above FitOptions::multiscaleAboveFaces; below, with the triangle
+//                  measure, first the strain-limited local/global fit on P's own mesh
+//                  (strain_limiting.h) from P's layout, polished by the strain-constrained fitting
+//                  (principal). Where it cannot bring every triangle within the limit, "direct"
+//                  runs as if asked for, its stages reported after the try's "layout" and
+//                  "strain_limit".
 // Determinism: each candidate is computed on one thread from its own seed, and the winner is
 // the smallest E (ties: lowest index), so the same seed gives bitwise the same result whatever
 // the thread count.
@@ -60,7 +66,7 @@ double parseStrainLimit(const std::string& text);
 
 struct FitOptions {
   std::string method = "auto";  // "fl", "direct", "multiscale" (Sec. 3, multiscale.h) or "auto"
-  // Method "auto": multiscale above this many faces of P, else direct. Direct takes about a second
+  // Method "auto": multiscale above this many faces of P (else see `strainLimit`). Direct takes about a second
   // per 2k faces and grows faster than linearly; the CVD coarsening to ~1000 sites needs clusters
   // of several faces each, and failed to give a valid dual on 7k-face samples (measured).
   int multiscaleAboveFaces = 20000;
