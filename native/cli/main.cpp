@@ -158,6 +158,7 @@ void writeFit(const FitArgs& a, const Patch& P, const ClosestPointQuery& onP, co
       {"area_fraction_over_limit", over},
       {"fl_angle_residual", r.angleResidual},
       {"fl_converged", r.flConverged},
+      {"own_mesh_try", r.ownMeshTry.empty() ? "not run" : r.ownMeshTry},
       {"seconds", r.seconds},
       {"stages", json::array()},
       {"best_candidate", r.bestCandidate},

@@ -81,6 +81,7 @@ py::dict resultDict(const Patch& P, const FitResult& r, const Metrics& metrics) 
   out["angle_residual"] = r.angleResidual;
   out["seconds"] = r.seconds;
   out["fl_mesh_won"] = r.flMeshWon;
+  out["own_mesh_try"] = r.ownMeshTry;
   py::list stages;
   for (const auto& s : r.stages) {
     py::dict st;

@@ -321,6 +321,7 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
   if (options.method == "auto" && options.strainMeasure == "triangle" && !multiscale) {
     bool reached = false;
     tried = fitWithinReach(P, options, callback, target, reached);
+    tried.ownMeshTry = reached ? "reached" : "not reached";
     if (reached) return requireFinite(std::move(tried));
   }
   FitResult r = fitEdges(P, edges, callback, target);
@@ -329,6 +330,7 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
     keepPrincipalStrain(P, options, callback, target, r);
     r.strainMeasure = "triangle";
   }
+  r.ownMeshTry = tried.ownMeshTry;
   r.stages.insert(r.stages.begin(), tried.stages.begin(), tried.stages.end());
   r.seconds += tried.seconds;
   return requireFinite(std::move(r));

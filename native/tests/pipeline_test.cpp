@@ -62,6 +62,7 @@ TEST(Pipeline, AutoFitsAPanelWithinReachOnItsOwnMesh) {
   FitOptions o;
   const FitResult r = fit(P, o);
   EXPECT_EQ(stageNames(r), (std::vector<std::string>{"layout", "strain_limit", "constrained_fit_principal"}));
+  EXPECT_EQ(r.ownMeshTry, "reached");
   EXPECT_EQ(r.F, P.F);
   EXPECT_EQ(r.strainMeasure, "triangle");
   expectPromisesKept(P, r, o.maxStrain);
@@ -82,6 +83,8 @@ TEST(Pipeline, AutoIsTheDirectMethodWhereTheLimitIsOutOfReach) {
   const FitResult direct = fit(P, o);
   EXPECT_EQ(r.V, direct.V);
   EXPECT_EQ(r.U, direct.U);
+  EXPECT_EQ(r.ownMeshTry, "not reached");
+  EXPECT_EQ(direct.ownMeshTry, "");
   const std::vector<std::string> names = stageNames(r);
   ASSERT_EQ(names.size(), direct.stages.size() + 2);
   EXPECT_EQ(names[0], "layout");

@@ -145,6 +145,10 @@ struct FitResult {
   std::vector<CandidateReport> candidates;  // method "direct": every candidate, by index
   int bestCandidate = 0;            // index of the winner
   bool flMeshWon = false;           // direct: the winner was that candidate's FL mesh (see fit())
+  // Method auto's try on P's own mesh: "reached" (the result; no FL mesh or candidates ran, so
+  // angleResidual and flConverged say nothing), "not reached" (method direct gave the result),
+  // empty where it did not run.
+  std::string ownMeshTry;
   double angleResidual = 0;         // final max |2 pi - theta| of the FL stage (rad)
   bool flConverged = false;         // FL stage met its tolerance
   double seconds = 0;               // total wall time
