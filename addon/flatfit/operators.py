@@ -484,7 +484,8 @@ class FitOperatorBase:
             self.report({'WARNING'}, f"{self.bl_label}: another file was loaded while fitting "
                                      f"{job.object_name}; nothing was written")
             return {'CANCELLED'}
-        if isinstance(err, core.Cancelled):
+        if isinstance(err, core.Cancelled) or job.cancel_requested:
+            # Esc pressed: nothing is written, even where the fit finished before it could stop.
             self.report({'INFO'}, f"{self.bl_label} cancelled: the mesh is unchanged")
             return {'CANCELLED'}
         obj = find_object(job.object_pointer)

@@ -66,6 +66,7 @@ class LocalGlobal {
     lo_ = 1 - o.target * o.maxStrain;
     hi_ = 1 + o.target * o.maxStrain;
     T_.resize(nf);
+    faceStrain_.resize(nf);
     S_.resize(nf);
 
     // Unknown numbering: M's interior vertices for the M step, every vertex but the first
@@ -86,8 +87,9 @@ class LocalGlobal {
         addEdge(tm, mIndex_, i, j, w);
         addEdge(td, dIndex_, i, j, w);
       }
-    for (int v : topo.interiorVertices) tm.emplace_back(mIndex_[v], mIndex_[v], o.closeness * area_[v]);
-    factorise(solveM_, numM_, tm);
+    laplacianM_ = std::move(tm);
+    pull_ = o.closeness * area_;
+    factoriseM();
     factorise(solveD_, numD_, td);
   }
 
@@ -119,7 +121,8 @@ class LocalGlobal {
       const double scale = std::abs(det) > 1e-12 * W.squaredNorm() ? det : K.norm() / std::sqrt(2.0);
       K /= scale > 0 || scale < 0 ? scale : 1;
       const SignedSvd2 svd = signedSvd(K);
-      worst = std::max({worst, std::abs(svd.s1 - 1), svd.s2 > 0 ? std::abs(svd.s2 - 1) : 1 - svd.s2});
+      faceStrain_[f] = std::max(std::abs(svd.s1 - 1), svd.s2 > 0 ? std::abs(svd.s2 - 1) : 1 - svd.s2);
+      worst = std::max(worst, faceStrain_[f]);
       const double c1 = std::clamp(svd.s1, lo_, hi_), c2 = std::clamp(svd.s2, lo_, hi_);
       const Eigen::Matrix2d Rp = rotation(svd.phi), Rt = rotation(svd.theta);
       T_[f] = B * (Rp * Eigen::Vector2d(c1, c2).asDiagonal() * Rt);
@@ -163,7 +166,7 @@ class LocalGlobal {
     });
     Eigen::MatrixX3d rhs(numM_, 3);
     for (Eigen::Index v = 0; v < V_.rows(); ++v)
-      if (mIndex_[v] >= 0) rhs.row(mIndex_[v]) = b.row(v) + o_.closeness * area_[v] * closest_[v].point.transpose();
+      if (mIndex_[v] >= 0) rhs.row(mIndex_[v]) = b.row(v) + pull_[v] * closest_[v].point.transpose();
     forEachEdge([&](Eigen::Index, int i, int j, double w) {
       if (mIndex_[i] < 0 && mIndex_[j] >= 0) rhs.row(mIndex_[j]) += w * V_.row(i);
       if (mIndex_[j] < 0 && mIndex_[i] >= 0) rhs.row(mIndex_[i]) += w * V_.row(j);
@@ -174,10 +177,31 @@ class LocalGlobal {
     return e;
   }
 
+  // Drops the pull toward P at the vertices of every triangle past `strain` (the limit then wins
+  // there); returns whether any pull was dropped.
+  bool releasePast(double strain) {
+    bool changed = false;
+    for (Eigen::Index f = 0; f < P_.F.rows(); ++f)
+      if (faceStrain_[f] > strain)
+        for (int k = 0; k < 3; ++k)
+          if (pull_[P_.F(f, k)] != 0) {
+            pull_[P_.F(f, k)] = 0;
+            changed = true;
+          }
+    if (changed) factoriseM();
+    return changed;
+  }
+
   const MatrixX3d& V() const { return V_; }
   const MatrixX2d& U() const { return U_; }
 
  private:
+  void factoriseM() {
+    std::vector<Eigen::Triplet<double>> t = laplacianM_;
+    for (int v : P_.topology.interiorVertices) t.emplace_back(mIndex_[v], mIndex_[v], pull_[v]);
+    factorise(solveM_, numM_, t);
+  }
+
   static void factorise(Eigen::SimplicialLDLT<SparseMatrix>& solver, int n,
                         const std::vector<Eigen::Triplet<double>>& t) {
     if (n == 0) return;
@@ -211,7 +235,9 @@ class LocalGlobal {
   MatrixX3d V_;
   MatrixX2d U_;
   Eigen::MatrixX3d weights_, refNormal_;
-  Eigen::VectorXd area_;
+  Eigen::VectorXd area_, pull_;
+  std::vector<double> faceStrain_;
+  std::vector<Eigen::Triplet<double>> laplacianM_;
   double lo_, hi_;
   std::vector<Matrix32d> T_;
   std::vector<Matrix23d> S_;
@@ -244,6 +270,7 @@ StrainLimitResult fitStrainLimited(const Patch& P, const ClosestPointQuery& onP,
       break;
     }
     if (it == options.maxIterations) break;
+    if (options.releaseEvery > 0 && it > 0 && it % options.releaseEvery == 0 && strain > accept) lg.releasePast(accept);
     progress.report("strain_limit", static_cast<double>(it) / options.maxIterations);
     lg.stepD();
     lg.local();
