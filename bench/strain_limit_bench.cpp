@@ -5,10 +5,9 @@
 //   strain_limit_bench             # the collection ($FLATFIT_BENCH_SAMPLES or the team's folder)
 //   strain_limit_bench NAME.obj    # chosen samples (file names in the collection, or paths)
 //
-// Per sample and limit: faces, whether the try reached the limit (every triangle within the
-// constrained fitting's band, valid pattern), its seconds (layout + local/global + constrained
-// fitting), and, recomputed from the result with the metric definitions: the max principal
-// strain, E / diagonal and E over the FL mesh's. Where the try does not reach the limit, method
+// Per sample and limit: faces, whether the try (fitOwnMesh) reached the limit, whether it needed
+// the principal-strain projection, its seconds, and, recomputed from its state with the metric
+// definitions: the max principal strain, E / diagonal and E over the FL mesh's. Where the try does not reach the limit, method
 // auto runs method direct (not timed here; docs/algorithm.md has its figures).
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -20,12 +19,9 @@
 
 #include "bench_samples.h"
 #include "flatfit/closest_point.h"
-#include "flatfit/constrained_fit.h"
-#include "flatfit/layout.h"
 #include "flatfit/mesh_io.h"
 #include "flatfit/metrics.h"
 #include "flatfit/pipeline.h"
-#include "flatfit/strain_limiting.h"
 
 using namespace flatfit;
 
@@ -38,32 +34,20 @@ double seconds(std::chrono::steady_clock::time_point since) {
 struct Try {
   bool reached = false;
   double seconds = 0, maxPrincipal = 0, error = 0;
+  size_t stages = 0;  // 4: the projection ran
 };
 
 Try tryOnOwnMesh(const Patch& P, double limit) {
   const auto t0 = std::chrono::steady_clock::now();
-  const ClosestPointQuery onP(P.V, P.F);
-  FitOptions o;  // the defaults method auto runs with
-  StrainLimitOptions so = o.strainLimit;
-  so.maxStrain = limit;
-  const StrainLimitResult sl = fitStrainLimited(P, onP, P.V, layoutPattern(P.V, P.F, o.layout).U, so);
-  MatrixX3d V = sl.V;
-  MatrixX2d U = sl.U;
+  FitOptions o;
+  o.maxStrain = limit;
+  const FitResult r = fitOwnMesh(P, o);
   Try t;
-  t.reached = sl.maxStrain < (1 - o.constrainedFit.margin) * limit && checkPattern(U, P.F).valid();
-  if (t.reached) {
-    ConstrainedFitOptions co = o.constrainedFit;
-    co.maxStrain = limit;
-    co.principal = true;
-    co.threads = runThreads(o);
-    const ConstrainedFitResult c = fitWithinStrain(P, onP, V, U, co);
-    if (checkPattern(c.U, P.F).valid() && c.maxPrincipalStrain <= limit) {
-      V = c.V;
-      U = c.U;
-    }
-  }
   t.seconds = seconds(t0);
-  const Metrics m = evaluateResult(P, onP, V, U, P.F);
+  t.reached = r.ownMeshTry == "reached";
+  t.stages = r.stages.size();
+  if (r.V.rows() == 0) return t;  // the layout flipped a triangle: no state to measure
+  const Metrics m = evaluateResult(P, ClosestPointQuery(P.V, P.F), r.V, r.U, P.F);
   t.maxPrincipal = m.maxPrincipalStrain;
   t.error = m.shape.meanOverDiagonal;
   return t;
@@ -103,8 +87,8 @@ int main(int argc, char** argv) {
     }
     std::sort(paths.begin(), paths.end());
   }
-  std::printf("%-40s %6s %5s  %7s %7s %9s %9s %7s\n", "sample", "faces", "limit", "reached", "s", "max_prin",
-              "E/diag", "E/E_FL");
+  std::printf("%-40s %6s %5s  %7s %5s %7s %9s %9s %7s\n", "sample", "faces", "limit", "reached", "proj", "s",
+              "max_prin", "E/diag", "E/E_FL");
   std::vector<Patch> framed;
   for (const std::string& path : paths) {
     const std::string name = std::filesystem::path(path).filename().string();
@@ -120,8 +104,9 @@ int main(int argc, char** argv) {
     const double fl = flError(P);
     for (double limit : {0.01, 0.05, 0.10}) {
       const Try t = tryOnOwnMesh(P, limit);
-      std::printf("%-40s %6d %4.0f%%  %7s %7.2f %8.3f%% %9.2e %7.3f\n", name.c_str(), P.numFaces(), 100 * limit,
-                  t.reached ? "yes" : "no", t.seconds, 100 * t.maxPrincipal, t.error, fl > 0 ? t.error / fl : 0.0);
+      std::printf("%-40s %6d %4.0f%%  %7s %5s %7.2f %8.3f%% %9.2e %7.3f\n", name.c_str(), P.numFaces(), 100 * limit,
+                  t.reached ? "yes" : "no", t.stages >= 4 ? "yes" : "", t.seconds, 100 * t.maxPrincipal, t.error,
+                  fl > 0 ? t.error / fl : 0.0);
     }
     if (name == "animal_spot_side.obj" || name == "garment_tshirt_back_diffavatar.obj" ||
         name == "saddle_waist_garmentcode.obj")

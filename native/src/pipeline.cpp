@@ -269,8 +269,6 @@ FitResult fitEdges(const Patch& P, const FitOptions& options, const ProgressCall
                    const ClosestPointQuery* target);
 void keepPrincipalStrain(const Patch& P, const FitOptions& options, const ProgressCallback& callback,
                          const ClosestPointQuery* target, FitResult& r);
-FitResult fitWithinReach(const Patch& P, const FitOptions& options, const ProgressCallback& callback,
-                         const ClosestPointQuery* target, bool& reached);
 void polishWithinPrincipal(const Patch& P, const ClosestPointQuery& onP, const ConstrainedFitOptions& co,
                            const Progress& progress, FitResult& r);
 
@@ -319,10 +317,8 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
                           (options.method == "auto" && P.numFaces() > options.multiscaleAboveFaces);
   FitResult tried;
   if (options.method == "auto" && options.strainMeasure == "triangle" && !multiscale) {
-    bool reached = false;
-    tried = fitWithinReach(P, options, callback, target, reached);
-    tried.ownMeshTry = reached ? "reached" : "not reached";
-    if (reached) return requireFinite(std::move(tried));
+    tried = fitOwnMesh(P, options, callback, target);
+    if (tried.ownMeshTry == "reached") return requireFinite(std::move(tried));
   }
   FitResult r = fitEdges(P, edges, callback, target);
   r.strainMeasure = "edge";
@@ -619,50 +615,6 @@ void polishWithinPrincipal(const Patch& P, const ClosestPointQuery& onP, const C
   r.stages.back().maxStrain = maxPrincipalStrain(r.V, r.U, P.F);
 }
 
-// Method auto's first try, on P's own mesh: P's layout, then the strain-limited local/global
-// fit (strain_limiting.h) from P. Where that brings every triangle strictly within the
-// constrained fitting's band with a valid pattern, the constrained fitting polishes it and
-// `reached` is set; otherwise the result holds only the stages it ran (the caller then runs the
-// paper's pipeline and reports them first).
-FitResult fitWithinReach(const Patch& P, const FitOptions& options, const ProgressCallback& callback,
-                         const ClosestPointQuery* target, bool& reached) {
-  const auto start = Clock::now();
-  const Progress progress(callback);
-  const int threads = runThreads(options);
-  std::unique_ptr<ClosestPointQuery> own;
-  if (!target) own = std::make_unique<ClosestPointQuery>(P.V, P.F);
-  const ClosestPointQuery& onP = target ? *target : *own;
-  reached = false;
-  FitResult r;
-  r.F = P.F;
-  r.strainMeasure = "triangle";
-  auto t0 = Clock::now();
-  const LayoutResult layout = layoutPattern(P.V, P.F, options.layout, progress);
-  r.stages.push_back(measured("layout", layout.iterations, secondsSince(t0), P, 0, P.V, layout.U));
-  r.stages.back().maxStrain = maxPrincipalStrain(P.V, layout.U, P.F);
-  if (layout.flippedTriangles == 0) {
-    StrainLimitOptions so = options.strainLimit;
-    so.maxStrain = options.maxStrain;
-    so.threads = threads;
-    t0 = Clock::now();
-    const StrainLimitResult sl = fitStrainLimited(P, onP, P.V, layout.U, so, progress);
-    r.stages.push_back(measure("strain_limit", sl.iterations, secondsSince(t0), P, onP, sl.V, sl.U, threads));
-    r.stages.back().maxStrain = sl.maxStrain;
-    reached = sl.maxStrain < (1 - options.constrainedFit.margin) * options.maxStrain && checkPattern(sl.U, P.F).valid();
-    if (reached) {
-      r.V = sl.V;
-      r.U = sl.U;
-      ConstrainedFitOptions co = options.constrainedFit;
-      co.maxStrain = options.maxStrain;
-      co.principal = true;
-      co.threads = threads;
-      polishWithinPrincipal(P, onP, co, progress, r);
-    }
-  }
-  r.seconds = secondsSince(start);
-  return r;
-}
-
 }  // namespace
 
 void tightenFit(const Patch& P, const ClosestPointQuery& onP, const FitOptions& options, const Progress& progress,
@@ -682,6 +634,63 @@ void tightenFit(const Patch& P, const ClosestPointQuery& onP, const FitOptions& 
   r.stages.push_back(s);
   r.V = c.V;
   r.U = c.U;
+}
+
+FitResult fitOwnMesh(const Patch& P, const FitOptions& options, const ProgressCallback& callback,
+                     const ClosestPointQuery* target) {
+  const auto start = Clock::now();
+  const Progress progress(callback);
+  const int threads = runThreads(options);
+  std::unique_ptr<ClosestPointQuery> own;
+  if (!target) own = std::make_unique<ClosestPointQuery>(P.V, P.F);
+  const ClosestPointQuery& onP = target ? *target : *own;
+  bool reached = false;
+  FitResult r;
+  r.F = P.F;
+  r.strainMeasure = "triangle";
+  auto t0 = Clock::now();
+  const LayoutResult layout = layoutPattern(P.V, P.F, options.layout, progress);
+  r.stages.push_back(measured("layout", layout.iterations, secondsSince(t0), P, 0, P.V, layout.U));
+  r.stages.back().maxStrain = maxPrincipalStrain(P.V, layout.U, P.F);
+  if (layout.flippedTriangles == 0) {
+    StrainLimitOptions so = options.strainLimit;
+    so.maxStrain = options.maxStrain;
+    so.threads = threads;
+    t0 = Clock::now();
+    const StrainLimitResult sl = fitStrainLimited(P, onP, P.V, layout.U, so, progress);
+    r.stages.push_back(measure("strain_limit", sl.iterations, secondsSince(t0), P, onP, sl.V, sl.U, threads));
+    r.stages.back().maxStrain = sl.maxStrain;
+    const double band = (1 - options.constrainedFit.margin) * options.maxStrain;
+    const bool valid = checkPattern(sl.U, P.F).valid();
+    reached = sl.maxStrain < band && valid;
+    r.V = sl.V;
+    r.U = sl.U;
+    if (!reached && valid && options.ownMeshProjectIterations > 0) {
+      // A few triangles past the limit: the projection's Newton steps finish what the
+      // local/global iteration converges to slowly.
+      PrincipalStrainOptions po = options.principal;
+      po.maxStrain = options.maxStrain;
+      po.margin = std::max(po.margin, 2 * options.constrainedFit.margin);
+      po.maxIterations = options.ownMeshProjectIterations;
+      t0 = Clock::now();
+      const PrincipalStrainResult p = projectPrincipalStrain(sl.V, sl.U, P.F, P.topology.isBoundaryVertex, po, progress);
+      r.stages.push_back(measure("principal_strain", p.iterations, secondsSince(t0), P, onP, p.V, p.U, threads));
+      r.stages.back().maxStrain = p.maxStrain;
+      reached = p.converged && p.maxStrain < band && checkPattern(p.U, P.F).valid();
+      r.V = p.V;
+      r.U = p.U;
+    }
+    if (reached) {
+      ConstrainedFitOptions co = options.constrainedFit;
+      co.maxStrain = options.maxStrain;
+      co.principal = true;
+      co.threads = threads;
+      polishWithinPrincipal(P, onP, co, progress, r);
+    }
+  }
+  r.ownMeshTry = reached ? "reached" : "not reached";
+  r.seconds = secondsSince(start);
+  return r;
 }
 
 int runThreads(const FitOptions& options) {

@@ -72,11 +72,10 @@ TEST(Pipeline, AutoFitsAPanelWithinReachOnItsOwnMesh) {
 }
 
 // Where the limit is out of reach of P's own mesh, auto is method direct, bitwise, after
-// reporting the try.
+// reporting the try (the local/global fit, and the projection where it ran).
 TEST(Pipeline, AutoIsTheDirectMethodWhereTheLimitIsOutOfReach) {
-  const Patch P = test::loadSample("animal_spot_side.obj");
+  const Patch P = test::loadSample("furniture_sofa_cushion_cover_sofa3.obj");  // a box lid
   FitOptions o;
-  o.maxStrain = 0.01;
   o.perturbations = 2;
   const FitResult r = fit(P, o);
   o.method = "direct";
@@ -86,10 +85,12 @@ TEST(Pipeline, AutoIsTheDirectMethodWhereTheLimitIsOutOfReach) {
   EXPECT_EQ(r.ownMeshTry, "not reached");
   EXPECT_EQ(direct.ownMeshTry, "");
   const std::vector<std::string> names = stageNames(r);
-  ASSERT_EQ(names.size(), direct.stages.size() + 2);
+  ASSERT_GE(names.size(), direct.stages.size() + 2);
+  const size_t tried = names.size() - direct.stages.size();
+  EXPECT_LE(tried, 3u);
   EXPECT_EQ(names[0], "layout");
   EXPECT_EQ(names[1], "strain_limit");
-  EXPECT_EQ(names[2], direct.stages[0].name);
+  for (size_t k = 0; k < direct.stages.size(); ++k) EXPECT_EQ(names[tried + k], direct.stages[k].name);
 }
 
 // A looser limit never fits worse: E / diagonal at 10 % <= at 5 % <= at 1 %.
@@ -270,6 +271,7 @@ TEST(Pipeline, WhereEveryFitMissesTheLimitTheFlMeshIsTheResult) {
 TEST(Pipeline, RefitHeldRunsASecondFitOnlyWhenAsked) {
   const Patch P = test::loadSample("animal_spot_side.obj");
   FitOptions o;
+  o.method = "direct";
   o.maxStrain = 0.01;
   o.perturbations = 0;
   o.relax.maxIterations = 0;  // every relaxation misses the limit
@@ -294,6 +296,7 @@ TEST(Pipeline, AMissedLimitOffersTheClosestValidResult) {
   // respect.
   const Patch P = test::loadSample("animal_spot_side.obj");
   FitOptions o;
+  o.method = "direct";
   o.maxStrain = 0.01;
   o.perturbations = 2;
   o.relax.maxIterations = 0;
@@ -326,6 +329,7 @@ TEST(Pipeline, AnFlMeshCountsOnlyWhereItsPatternIsIsometric) {
   // result, were it counted) nor an FL mesh (method fl). Found by fit_fuzz (strain 1.5e6).
   const Patch P = test::loadSample("animal_spot_side.obj");
   FitOptions o;
+  o.method = "direct";
   o.maxStrain = 0.01;
   o.perturbations = 0;
   o.relax.maxIterations = 0;

@@ -87,6 +87,9 @@ struct FitOptions {
   // from `maxStrain`), then the constrained fitting. Where the local/global fit does not bring
   // every triangle within the limit, the paper's pipeline (method direct) runs as before.
   StrainLimitOptions strainLimit;
+  // ... and where that ends with triangles past the limit, this many steps at most of the
+  // principal-strain projection (principal_strain.h) before the constrained fitting (0: none).
+  int ownMeshProjectIterations = 60;
   FlMeshOptions flMesh;           // FL-mesh processing
   int flFinishIterations = 100;   // relaxation steps that finish a stalled FL mesh (0: none)
   LayoutOptions layout;           // planar layout of the FL mesh
@@ -184,6 +187,15 @@ FitResult fit(const Patch& P, const FitOptions& options = {}, const ProgressCall
 // the same, and the caller keeps both (the multiscale driver falls back on the relaxed one).
 void tightenFit(const Patch& P, const ClosestPointQuery& onP, const FitOptions& options, const Progress& progress,
                 FitResult& result);
+
+// Method auto's first try on its own: P's layout, the strain-limited local/global fit from P
+// (strain_limiting.h; FitOptions::strainLimit), where that ends with triangles past the limit
+// the principal-strain projection (ownMeshProjectIterations steps at most), and where every
+// triangle is then strictly within the constrained fitting's band with a valid pattern, the
+// constrained fitting (principal barrier). ownMeshTry says "reached" (V, U: the result, checked)
+// or "not reached" (only the stages are meaningful). Never throws FitError.
+FitResult fitOwnMesh(const Patch& P, const FitOptions& options = {}, const ProgressCallback& progress = {},
+                     const ClosestPointQuery* target = nullptr);
 
 // The threads a fit with these options runs on: options.threads, or all cores where it is 0.
 int runThreads(const FitOptions& options);

@@ -46,7 +46,9 @@ struct StrainLimitOptions {
   int minIterations = 20;
   double tolerance = 1e-4;  // E's change over `window` iterations, in mean edge lengths
   int window = 10;
-  int releaseEvery = 0;     // every this many iterations, no pull at triangles past the limit (0: never)
+  // Every this many iterations with triangles past the limit, the pull toward P stops at their
+  // vertices (for good), so the limit wins there (0: never).
+  int releaseEvery = 20;
   int threads = 0;          // closest-point query threads (0 = all cores)
 };
 
