@@ -665,7 +665,9 @@ FitResult fitOwnMesh(const Patch& P, const FitOptions& options, const ProgressCa
     reached = sl.maxStrain < band && valid;
     r.V = sl.V;
     r.U = sl.U;
-    if (!reached && valid && options.ownMeshProjectIterations > 0) {
+    const Eigen::VectorXd strain = trianglePrincipalStrains(sl.V, sl.U, P.F), area = patternAreas(sl.U, P.F);
+    const double areaOver = (strain.array() > options.maxStrain).select(area, 0.0).sum() / area.sum();
+    if (!reached && valid && options.ownMeshProjectIterations > 0 && areaOver <= options.ownMeshProjectAreaOver) {
       // A few triangles past the limit: the projection's Newton steps finish what the
       // local/global iteration converges to slowly.
       PrincipalStrainOptions po = options.principal;

@@ -89,7 +89,11 @@ struct FitOptions {
   StrainLimitOptions strainLimit;
   // ... and where that ends with triangles past the limit, this many steps at most of the
   // principal-strain projection (principal_strain.h) before the constrained fitting (0: none).
+  // Only where at most this fraction of the pattern's area is past the limit: measured, the
+  // projection reached the limit from 0.1-8 % (vest front and shirt front at 5 %, t-shirt front
+  // at 1 %) and not from 23-65 % (five panels at 1 %, 13-17 s each before method direct).
   int ownMeshProjectIterations = 60;
+  double ownMeshProjectAreaOver = 0.1;
   FlMeshOptions flMesh;           // FL-mesh processing
   int flFinishIterations = 100;   // relaxation steps that finish a stalled FL mesh (0: none)
   LayoutOptions layout;           // planar layout of the FL mesh
