@@ -317,7 +317,14 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
                           (options.method == "auto" && P.numFaces() > options.multiscaleAboveFaces);
   FitResult tried;
   if (options.method == "auto" && options.strainMeasure == "triangle" && !multiscale) {
-    tried = fitOwnMesh(P, options, callback, target);
+    try {
+      tried = fitOwnMesh(P, options, callback, target);
+    } catch (const Cancelled&) {
+      throw;
+    } catch (const std::exception&) {
+      tried = FitResult{};  // the try is an extra: a patch it cannot handle goes to method direct
+      tried.ownMeshTry = "not reached";
+    }
     if (tried.ownMeshTry == "reached") return requireFinite(std::move(tried));
   }
   FitResult r = fitEdges(P, edges, callback, target);
