@@ -236,6 +236,7 @@ def test_fit_on_tshirt_and_undo(addon):
     assert fit.method == "direct"
     recomputed = check_written(obj, before_world, limit=0.02)
     assert fit.num_vertices == 1047 and fit.num_faces == 1972
+    assert fit.own_mesh_patches == 1 and fit.num_patches == 1  # within reach at 2 %
     assert 0.0 < fit.shape_error_over_diagonal < 0.05
     distance = attribute_values(obj.data.attributes["flatfit_distance"])
     assert distance.max() == pytest.approx(fit.max_distance, rel=1e-5)

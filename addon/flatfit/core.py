@@ -227,6 +227,9 @@ class FitResult:
     method: str
     max_strain: float  # the strain limit asked for (fraction)
     strain_measure: str = "triangle"  # what the limit was kept on: "triangle" or "edge"
+    # method auto's try on the patch's own mesh: "reached" (it gave the result), "not reached"
+    # (method direct did), "" (not run)
+    own_mesh_try: str = ""
 
     @property
     def vertex_strain(self) -> np.ndarray:
@@ -379,6 +382,7 @@ def _fit_result(out, options) -> "FitResult":
         method=options["method"],
         max_strain=options["max_strain"],
         strain_measure=str(out.get("strain_measure", "edge")),
+        own_mesh_try=str(out.get("own_mesh_try", "")),
     )
 
 

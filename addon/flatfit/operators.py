@@ -619,6 +619,7 @@ class FitOperatorBase:
         out.area_over_limit = core.area_fraction_over(stored, limit)
         out.strain_measure = ("edge" if any(pf.fit.strain_measure == "edge" for pf in r.patches)
                               and self.method != "fl" else "triangle")
+        out.own_mesh_patches = sum(pf.fit.own_mesh_try == "reached" for pf in r.patches)
         out.shape_error = stored["shape_error"]
         out.shape_error_over_diagonal = stored["shape_error_over_diagonal"]
         out.max_distance = stored["max_distance_m_to_p"]

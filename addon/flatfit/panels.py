@@ -176,6 +176,9 @@ def _draw_fit_result(context, layout, fit, obj):
     grid.label(text=_length(units, fit.max_distance))
     grid.label(text="Time")
     grid.label(text=f"{fit.seconds:.2f} s")
+    if fit.method == "direct":
+        grid.label(text="On own mesh")
+        grid.label(text=f"{fit.own_mesh_patches} of {fit.num_patches} patches")
     grid.label(text="Triangles")
     grid.label(text=str(fit.num_faces))
     if fit.strain_measure == "edge" and fit.method == "direct":

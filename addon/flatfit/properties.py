@@ -93,6 +93,11 @@ class FLATFIT_PG_fit_result(bpy.types.PropertyGroup):
     strain_measure: StringProperty(
         name="Strain Measure",
         description='What the limit was kept on: "triangle" (every triangle, every direction) or "edge"')
+    own_mesh_patches: IntProperty(
+        name="Fitted On Own Mesh",
+        description=("Patches that method Auto fitted on their own mesh (a fast strain-limited fit "
+                     "that reached Max Strain); the others went through method Direct or Multiscale"),
+        min=0)
     shape_error_over_diagonal: FloatProperty(
         name="Shape Error / Diagonal",
         description="Area-weighted mean distance to the input patch over its bounding-box diagonal",
