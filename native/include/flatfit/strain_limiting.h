@@ -18,14 +18,16 @@
 // SVD in the plane of M's triangle); global steps: D, then M, each one sparse solve with a
 // matrix that never changes (the cotangent Laplacian; factorised once). Like ARAP (Sorkine and
 // Alexa 2007; Liu et al. 2008) with the rotation replaced by the nearest map within the limit:
-// inside the band the strain term is zero and only the pull toward P acts.
+// inside the band the strain term is zero and only the pull toward P acts. Every `releaseEvery`
+// iterations with triangles past the limit, the pull stops at their vertices for good (and the
+// M step's matrix is factorised again), so where the limit and the pull conflict the limit wins.
 // The iteration stops when every triangle's principal strain is within (1 - margin) s and E
 // changed by less than `tolerance` of the mean edge length over the last `window` iterations,
 // or after maxIterations. It does not itself guarantee the limit: the caller projects the
 // result (principal_strain.h) and checks it.
-// Cost: two sparse factorisations of size #V; per iteration O(F) plus 5 back-substitutions
-// and one closest-point query per vertex. Deterministic for a given thread count... and for any:
-// the queries are independent.
+// Cost: two sparse factorisations of size #V (plus one per release); per iteration O(F), two
+// solves (5 right-hand sides) and one closest-point query per vertex. Deterministic: the
+// queries are independent of the thread count.
 #pragma once
 
 #include <string>
