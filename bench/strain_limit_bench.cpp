@@ -5,8 +5,8 @@
 //   strain_limit_bench             # the collection ($FLATFIT_BENCH_SAMPLES or the team's folder)
 //   strain_limit_bench NAME.obj    # chosen samples (file names in the collection, or paths)
 //
-// Per sample and limit: faces, whether the try (fitOwnMesh) reached the limit, whether it needed
-// the principal-strain projection, its seconds, and, recomputed from its state with the metric
+// Per sample and limit: faces, whether the try (fitOwnMesh) reached the limit, whether the
+// principal-strain projection ran, its seconds, and, recomputed from its state with the metric
 // definitions: the max principal strain, E / diagonal and E over the FL mesh's. Where the try does not reach the limit, method
 // auto runs method direct (not timed here; docs/algorithm.md has its figures).
 #include <Eigen/Geometry>
@@ -34,7 +34,7 @@ double seconds(std::chrono::steady_clock::time_point since) {
 struct Try {
   bool reached = false;
   double seconds = 0, maxPrincipal = 0, error = 0;
-  size_t stages = 0;  // 4: the projection ran
+  bool projected = false;  // the principal-strain projection ran
 };
 
 Try tryOnOwnMesh(const Patch& P, double limit) {
@@ -45,7 +45,7 @@ Try tryOnOwnMesh(const Patch& P, double limit) {
   Try t;
   t.seconds = seconds(t0);
   t.reached = r.ownMeshTry == "reached";
-  t.stages = r.stages.size();
+  for (const StageReport& st : r.stages) t.projected = t.projected || st.name == "principal_strain";
   if (r.V.rows() == 0) return t;  // the layout flipped a triangle: no state to measure
   const Metrics m = evaluateResult(P, ClosestPointQuery(P.V, P.F), r.V, r.U, P.F);
   t.maxPrincipal = m.maxPrincipalStrain;
@@ -105,7 +105,7 @@ int main(int argc, char** argv) {
     for (double limit : {0.01, 0.05, 0.10}) {
       const Try t = tryOnOwnMesh(P, limit);
       std::printf("%-40s %6d %4.0f%%  %7s %5s %7.2f %8.3f%% %9.2e %7.3f\n", name.c_str(), P.numFaces(), 100 * limit,
-                  t.reached ? "yes" : "no", t.stages >= 4 ? "yes" : "", t.seconds, 100 * t.maxPrincipal, t.error,
+                  t.reached ? "yes" : "no", t.projected ? "yes" : "", t.seconds, 100 * t.maxPrincipal, t.error,
                   fl > 0 ? t.error / fl : 0.0);
     }
     if (name == "animal_spot_side.obj" || name == "garment_tshirt_back_diffavatar.obj" ||
