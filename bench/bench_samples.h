@@ -6,7 +6,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <optional>
 #include <string>
+
+#include "flatfit/mesh_io.h"
 
 inline std::string benchSamplesDir() {
   const char* dir = std::getenv("FLATFIT_BENCH_SAMPLES");
@@ -23,4 +26,16 @@ inline bool benchSamplesPresent(const char* bench, std::initializer_list<const c
   std::printf("%s: skipped: %s is absent (set FLATFIT_BENCH_SAMPLES to the benchmark sample collection)\n",
               bench, missing.c_str());
   return false;
+}
+
+// The patch in `path`, or nothing (after a "skipped" line naming the file and why) where it is
+// not a valid patch.
+inline std::optional<flatfit::Patch> loadBenchPatch(const std::string& path) {
+  try {
+    const flatfit::MeshData d = flatfit::readMesh(path);
+    return flatfit::makePatch(d.V, d.F);
+  } catch (const std::exception& e) {
+    std::printf("%-40s skipped: %s\n", std::filesystem::path(path).filename().string().c_str(), e.what());
+    return std::nullopt;
+  }
 }

@@ -34,14 +34,9 @@ double seconds(std::chrono::steady_clock::time_point since) {
 
 void run(const std::string& path) {
   const std::string name = std::filesystem::path(path).filename().string();
-  Patch P;
-  try {
-    const MeshData d = readMesh(path);
-    P = makePatch(d.V, d.F);
-  } catch (const std::exception& e) {
-    std::printf("%-40s skipped: %s\n", name.c_str(), e.what());
-    return;
-  }
+  const std::optional<Patch> loaded = loadBenchPatch(path);
+  if (!loaded) return;
+  const Patch& P = *loaded;
   auto t0 = std::chrono::steady_clock::now();
   const FlMeshResult fl = makeFlattenable(P);
   const double flSeconds = seconds(t0);

@@ -92,14 +92,9 @@ int main(int argc, char** argv) {
   std::vector<Patch> framed;
   for (const std::string& path : paths) {
     const std::string name = std::filesystem::path(path).filename().string();
-    Patch P;
-    try {
-      const MeshData d = readMesh(path);
-      P = makePatch(d.V, d.F);
-    } catch (const std::exception& e) {
-      std::printf("%-40s skipped: %s\n", name.c_str(), e.what());
-      continue;
-    }
+    const std::optional<Patch> loaded = loadBenchPatch(path);
+    if (!loaded) continue;
+    const Patch& P = *loaded;
     if (P.numFaces() > 20000) continue;  // method auto's multiscale sizes
     const double fl = flError(P);
     for (double limit : {0.01, 0.05, 0.10}) {

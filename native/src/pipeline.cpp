@@ -56,6 +56,15 @@ StageReport measure(const char* name, int iterations, double seconds, const Patc
   return measured(name, iterations, seconds, P, error, V, U);
 }
 
+// The closest points on P a stage measures with: `target` where the caller built it, else one
+// built into `own`.
+const ClosestPointQuery& queryOn(const Patch& P, const ClosestPointQuery* target,
+                                 std::unique_ptr<ClosestPointQuery>& own) {
+  if (target) return *target;
+  own = std::make_unique<ClosestPointQuery>(P.V, P.F);
+  return *own;
+}
+
 // Guard rail: no NaN or Inf leaves fit() (finite.h names the field).
 FitResult requireFinite(FitResult r) {
   const std::string bad = firstNonFinite(r);
@@ -557,8 +566,7 @@ void keepPrincipalStrain(const Patch& P, const FitOptions& options, const Progre
   const Progress progress(callback);
   const int threads = runThreads(options);
   std::unique_ptr<ClosestPointQuery> own;
-  if (!target) own = std::make_unique<ClosestPointQuery>(P.V, P.F);
-  const ClosestPointQuery& onP = target ? *target : *own;
+  const ClosestPointQuery& onP = queryOn(P, target, own);
   ConstrainedFitOptions co = options.constrainedFit;
   co.maxStrain = options.maxStrain;
   co.principal = true;
@@ -649,8 +657,7 @@ FitResult fitOwnMesh(const Patch& P, const FitOptions& options, const ProgressCa
   const Progress progress(callback);
   const int threads = runThreads(options);
   std::unique_ptr<ClosestPointQuery> own;
-  if (!target) own = std::make_unique<ClosestPointQuery>(P.V, P.F);
-  const ClosestPointQuery& onP = target ? *target : *own;
+  const ClosestPointQuery& onP = queryOn(P, target, own);
   bool reached = false;
   FitResult r;
   r.F = P.F;

@@ -131,50 +131,19 @@ class LocalGlobal {
     return worst;
   }
 
-  void stepD() {
-    MatrixX2d b = MatrixX2d::Zero(U_.rows(), 2);
-    forEachEdge([&](Eigen::Index f, int i, int j, double w) {
-      const Eigen::Vector2d d = S_[f] * (V_.row(i) - V_.row(j)).transpose();
-      b.row(i) += w * d.transpose();
-      b.row(j) -= w * d.transpose();
-    });
-    // Move the pinned vertex's couplings to the right-hand side.
-    Eigen::MatrixX2d rhs(numD_, 2);
-    for (Eigen::Index v = 0; v < U_.rows(); ++v)
-      if (dIndex_[v] >= 0) rhs.row(dIndex_[v]) = b.row(v);
-    forEachEdge([&](Eigen::Index, int i, int j, double w) {
-      if (i == pinned_ && dIndex_[j] >= 0) rhs.row(dIndex_[j]) += w * U_.row(i);
-      if (j == pinned_ && dIndex_[i] >= 0) rhs.row(dIndex_[i]) += w * U_.row(j);
-    });
-    const Eigen::MatrixX2d u = solveD_.solve(rhs);
-    for (Eigen::Index v = 0; v < U_.rows(); ++v)
-      if (dIndex_[v] >= 0) U_.row(v) = u.row(dIndex_[v]);
-  }
+  void stepD() { U_ = solveStep(solveD_, dIndex_, S_, V_, U_, MatrixX2d(MatrixX2d::Zero(U_.rows(), 2))); }
 
   // Returns E(M, P) before the step (closest points of the current M).
   double stepM() {
     closest_ = onP_.queryAll(V_, o_.threads, closest_);
     double e = 0;
-    for (Eigen::Index v = 0; v < V_.rows(); ++v) e += area_[v] * closest_[v].distance;
-    e /= static_cast<double>(V_.rows());
-    if (numM_ == 0) return e;
-    MatrixX3d b = MatrixX3d::Zero(V_.rows(), 3);
-    forEachEdge([&](Eigen::Index f, int i, int j, double w) {
-      const Eigen::Vector3d d = T_[f] * (U_.row(i) - U_.row(j)).transpose();
-      b.row(i) += w * d.transpose();
-      b.row(j) -= w * d.transpose();
-    });
-    Eigen::MatrixX3d rhs(numM_, 3);
-    for (Eigen::Index v = 0; v < V_.rows(); ++v)
-      if (mIndex_[v] >= 0) rhs.row(mIndex_[v]) = b.row(v) + pull_[v] * closest_[v].point.transpose();
-    forEachEdge([&](Eigen::Index, int i, int j, double w) {
-      if (mIndex_[i] < 0 && mIndex_[j] >= 0) rhs.row(mIndex_[j]) += w * V_.row(i);
-      if (mIndex_[j] < 0 && mIndex_[i] >= 0) rhs.row(mIndex_[i]) += w * V_.row(j);
-    });
-    const Eigen::MatrixX3d x = solveM_.solve(rhs);
-    for (Eigen::Index v = 0; v < V_.rows(); ++v)
-      if (mIndex_[v] >= 0) V_.row(v) = x.row(mIndex_[v]);
-    return e;
+    MatrixX3d pull(V_.rows(), 3);
+    for (Eigen::Index v = 0; v < V_.rows(); ++v) {
+      e += area_[v] * closest_[v].distance;
+      pull.row(v) = pull_[v] * closest_[v].point.transpose();
+    }
+    if (numM_ > 0) V_ = solveStep(solveM_, mIndex_, T_, U_, V_, pull);
+    return e / static_cast<double>(V_.rows());
   }
 
   // Drops the pull toward P at the vertices of every triangle past `strain` (the limit then wins
@@ -196,6 +165,30 @@ class LocalGlobal {
   const MatrixX2d& U() const { return U_; }
 
  private:
+  // One global step: the unknown rows of Y (index[v] >= 0) that minimise
+  // sum w_ij |(y_i - y_j) - maps_f (x_i - x_j)|^2 + the diagonal terms already in `solver`, whose
+  // right-hand side is `extra`; the other rows of Y stay.
+  template <class Map, class X, class Y>
+  Y solveStep(const Eigen::SimplicialLDLT<SparseMatrix>& solver, const std::vector<int>& index,
+              const std::vector<Map>& maps, const X& from, Y to, const Y& extra) const {
+    Y b = extra;
+    forEachEdge([&](Eigen::Index f, int i, int j, double w) {
+      const auto d = (maps[f] * (from.row(i) - from.row(j)).transpose()).transpose().eval();
+      b.row(i) += w * d;
+      b.row(j) -= w * d;
+      // Couplings to rows that stay move to the right-hand side.
+      if (index[i] < 0 && index[j] >= 0) b.row(j) += w * to.row(i);
+      if (index[j] < 0 && index[i] >= 0) b.row(i) += w * to.row(j);
+    });
+    Y rhs(solver.rows(), to.cols());
+    for (Eigen::Index v = 0; v < to.rows(); ++v)
+      if (index[v] >= 0) rhs.row(index[v]) = b.row(v);
+    const Y x = solver.solve(rhs);
+    for (Eigen::Index v = 0; v < to.rows(); ++v)
+      if (index[v] >= 0) to.row(v) = x.row(index[v]);
+    return to;
+  }
+
   void factoriseM() {
     std::vector<Eigen::Triplet<double>> t = laplacianM_;
     for (int v : P_.topology.interiorVertices) t.emplace_back(mIndex_[v], mIndex_[v], pull_[v]);
