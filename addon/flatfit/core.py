@@ -187,6 +187,15 @@ def require_patch(V, F) -> CheckResult:
 
 # --- fitting ----------------------------------------------------------------------------------
 
+def orient_upright(U, V, F, up=(0.0, 0.0, 1.0)):
+    """U (#n by 2) with every piece turned, never mirrored, as a pattern maker lays it: the
+    model's `up` (Blender: the scene's Z), in the piece's plane, along +v, the piece seen from
+    the front of the fabric (native piece_orientation.h, the same as the CLI's --up)."""
+    return np.asarray(native().orient_upright(
+        np.asarray(U, dtype=np.float64), np.asarray(V, dtype=np.float64),
+        np.asarray(F, dtype=np.int32).reshape(-1, 3), np.asarray(up, dtype=np.float64)))
+
+
 FIT_METHODS = ("fl", "direct", "multiscale", "auto")
 # "fl": FL-mesh processing + layout only (strain ~0, larger shape error); "direct": fit + relax
 # to the strain limit; "multiscale": coarse-to-fine for dense patches (paper Sec. 3); "auto":
@@ -445,7 +454,7 @@ class PatchFit:
 
     patch: "_patches.Patch"  # name, triangles (rows of the mesh's F), vertices, local F
     fit: FitResult  # in the patch's local numbering
-    U: np.ndarray  # #local vertices by 2: fit.U turned to face the viewer (patches.orient_piece)
+    U: np.ndarray  # #local vertices by 2: fit.U with the piece upright (orient_upright)
     offset: np.ndarray  # (2,) translation of this piece in the packed layout
 
     @property
@@ -673,7 +682,7 @@ def fit_mesh(V, F, triangle_patch=None, names=None, progress=None, gap=None, wor
     oriented = []  # each piece turned (never mirrored) as its 3D shape faces the viewer
     for patch, r in zip(patch_list, results):
         U = np.zeros((len(patch.vertices), 2))
-        U[r.input_index] = _patches.orient_piece(r.U, r.V, r.F)
+        U[r.input_index] = orient_upright(r.U, r.V, r.F)
         oriented.append(U)
     pieces = [U[np.unique(p.F)] for U, p in zip(oriented, patch_list)]
     if gap is None:
@@ -742,7 +751,7 @@ def _assemble_remeshed(V, F, patch_list, results, gap, checked, start) -> MeshFi
     oriented = []
     for pout, rows, r in zip(out_patches, rows_of, results):
         U = np.zeros((len(pout.vertices), 2))
-        U[np.searchsorted(pout.vertices, rows)] = _patches.orient_piece(r.U, r.V, r.F)
+        U[np.searchsorted(pout.vertices, rows)] = orient_upright(r.U, r.V, r.F)
         oriented.append(U)
     offsets = _place_pieces(out_patches, oriented, gap)
     patch_fits = [PatchFit(patch=p, fit=r, U=U, offset=o)

@@ -147,32 +147,3 @@ def boxes_overlap(pieces) -> bool:
     return False
 
 
-def orient_piece(U, V, F, up=(0.0, 0.0, 1.0)):
-    """U (#n by 2) turned (a rotation about its centroid, never a mirror) to best match the
-    piece as a pattern maker lays it: V (#n by 3) seen from the front of the fabric (along the
-    piece's mean normal), with the model's `up` (Blender: the scene's Z), as it lies in the
-    piece's plane, along the pattern's +v. A piece facing along `up` (a seat, a cap's top) has
-    the axis before it (for Z: +Y) along +v instead. A least-squares rotation (2D Kabsch); lengths and
-    orientation of U are unchanged."""
-    U = np.asarray(U, dtype=np.float64)
-    V = np.asarray(V, dtype=np.float64)
-    F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
-    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]).sum(axis=0)
-    if len(U) < 2 or not np.linalg.norm(n) > 0:
-        return U.copy()
-    n /= np.linalg.norm(n)
-    up = np.asarray(up, dtype=np.float64)
-    up = up / np.linalg.norm(up)
-    e2 = up - up.dot(n) * n
-    if np.linalg.norm(e2) < 0.3:  # the piece faces along `up`: the axis after it instead
-        other = np.roll(up, -1)
-        e2 = other - other.dot(n) * n
-    e2 /= np.linalg.norm(e2)
-    e1 = np.cross(e2, n)  # (e1, e2, n) right-handed: seen from the front, e1 to the right
-    target = np.column_stack([(V - V.mean(axis=0)) @ e1, (V - V.mean(axis=0)) @ e2])
-    centre = U.mean(axis=0)
-    H = (U - centre).T @ target
-    angle = np.arctan2(H[0, 1] - H[1, 0], H[0, 0] + H[1, 1])
-    c, s = np.cos(angle), np.sin(angle)
-    R = np.array([[c, -s], [s, c]])
-    return (U - centre) @ R.T + centre

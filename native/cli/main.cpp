@@ -17,6 +17,7 @@
 #include "flatfit/mesh_io.h"
 #include "flatfit/metrics.h"
 #include "flatfit/pattern_export.h"
+#include "flatfit/piece_orientation.h"
 #include "flatfit/pipeline.h"
 
 namespace {
@@ -101,8 +102,13 @@ int runMetrics(const std::string& patchPath, const std::string& resultPath) {
   return 0;
 }
 
+// The pattern with every piece upright for `up` ("x", "y", "z"; "none": as the fit laid it).
+MatrixX2d upright(const MatrixX2d& U, const MatrixX3d& V, const MatrixX3i& F, const std::string& up) {
+  return up == "none" ? U : orientUpright(U, V, F, parseUpAxis(up));
+}
+
 struct FitArgs {
-  std::string input, output, report, svg, unit = "mm";
+  std::string input, output, report, svg, unit = "mm", up = "y";
   double unitScale = 1.0;  // metres per unit of the input mesh (--unit-scale)
   bool quiet = false;
   bool keepBest = false;  // on a missed strain limit, write the closest valid result anyway
@@ -128,8 +134,10 @@ json stageJson(const StageReport& s) {
 
 // Writes a fit's OBJ, optional SVG and report. `limitMet` is false for a --keep-best result.
 // `onP`: closest points on P.
-void writeFit(const FitArgs& a, const Patch& P, const ClosestPointQuery& onP, const FitResult& r,
+void writeFit(const FitArgs& a, const Patch& P, const ClosestPointQuery& onP, const FitResult& fitted,
               bool limitMet) {
+  FitResult r = fitted;
+  r.U = upright(r.U, r.V, r.F, a.up);  // a rotation: strains and E are unchanged
   // The promise is checked on what is written: metrics are recomputed from the output arrays
   // (written with 17 significant digits, so the file holds exactly these numbers).
   const Metrics m = evaluateResult(P, onP, r.V, r.U, r.F);
@@ -251,7 +259,7 @@ int runFit(const FitArgs& a) {
 }
 
 struct ExportArgs {
-  std::string input, svg, dxf, pdf, unit = "mm", grain = "principal", tile = "none", name;
+  std::string input, svg, dxf, pdf, unit = "mm", grain = "up", up = "y", tile = "none", name;
   double unitScale = 1.0, seamAllowance = -1, overlap = -1, gap = -1, sheetWidth = 0;
   bool strainColours = false, noTestRectangle = false, noSeamLine = false;
 };
@@ -275,9 +283,9 @@ int runExport(const ExportArgs& a) {
   if (a.grain != "principal") {
     o.pieces.principalGrain = false;
     try {
-      o.pieces.grainAngle = std::stod(a.grain);
+      o.pieces.grainAngle = a.grain == "up" ? 90.0 : std::stod(a.grain);
     } catch (const std::exception&) {
-      throw std::invalid_argument("--grain takes 'principal' or an angle in degrees, not '" + a.grain + "'");
+      throw std::invalid_argument("--grain takes 'up', 'principal' or an angle in degrees, not '" + a.grain + "'");
     }
   }
   std::string stem = a.input.substr(a.input.find_last_of('/') + 1);
@@ -287,8 +295,9 @@ int runExport(const ExportArgs& a) {
   o.pieces.testRectangle = !a.noTestRectangle;
   o.seamLine = !a.noSeamLine;
   o.tile = parseTilePaper(a.tile);
-  warnPieceSize(result.U, a.unitScale);
-  const ExportResult r = exportPattern(result.U, result.F, result.V, o, a.svg, a.dxf, a.pdf);
+  const MatrixX2d U = upright(result.U, result.V, result.F, a.up);
+  warnPieceSize(U, a.unitScale);
+  const ExportResult r = exportPattern(U, result.F, result.V, o, a.svg, a.dxf, a.pdf);
   const double u = mmPerUnit;
   std::printf("%s: %d piece(s) on a %.2f x %.2f %s sheet, seam allowance %.4g %s\n", a.input.c_str(),
               static_cast<int>(r.layout.pieces.size()), r.layout.sheetWidth / u, r.layout.sheetHeight / u,
@@ -358,6 +367,9 @@ int main(int argc, char** argv) {
   fitCmd->add_option("--unit-scale", fa.unitScale, "metres per unit of the input mesh (1: metres, 0.01: cm)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  fitCmd->add_option("--up", fa.up, "the model's up axis: the pattern (vt, --svg) has it along +v (none: as laid)")
+      ->check(CLI::IsMember({"x", "y", "z", "none"}))
+      ->capture_default_str();
   fitCmd->add_option("--fit-tolerance", fa.options.fit.strainTolerance,
                      "strain tolerance of the isometric fitting (Sec. 2.1)")
       ->check(CLI::Range(1e-3, 0.5))
@@ -407,7 +419,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   exportCmd->add_option("--seam-allowance", ea.seamAllowance, "cut line offset from the seam line, in --unit (default 10 mm; 0: none)")
       ->check(CLI::NonNegativeNumber);
-  exportCmd->add_option("--grain", ea.grain, "grain line: principal (the piece's long axis) or an angle in degrees from the u axis")
+  exportCmd->add_option("--grain", ea.grain, "grain line: up (along the model's up, the pattern's +v), principal (the piece's long axis) or an angle in degrees from the u axis")
+      ->capture_default_str();
+  exportCmd->add_option("--up", ea.up, "the model's up axis (v lines of the OBJ): each piece is turned to have it along +v (none: as in the file)")
+      ->check(CLI::IsMember({"x", "y", "z", "none"}))
       ->capture_default_str();
   exportCmd->add_flag("--strain-colours", ea.strainColours, "fill the triangles by strain (SVG, PDF)");
   exportCmd->add_flag("--no-test-rectangle", ea.noTestRectangle, "leave out the 10 cm x 5 cm scale check");

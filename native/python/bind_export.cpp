@@ -7,6 +7,7 @@
 #include <set>
 
 #include "flatfit/pattern_export.h"
+#include "flatfit/piece_orientation.h"
 
 namespace py = pybind11;
 using namespace flatfit;
@@ -78,6 +79,15 @@ ExportOptions exportOptionsFrom(const py::dict& d) {
 }  // namespace
 
 void bind_export(py::module_& m) {
+  m.def(
+      "orient_upright",
+      [](const MatrixX2d& U, const MatrixX3d& V, const MatrixX3i& F, const Eigen::Vector3d& up) {
+        py::gil_scoped_release release;
+        return orientUpright(U, V, F, up);  // std::invalid_argument: ValueError
+      },
+      py::arg("U"), py::arg("V"), py::arg("F"), py::arg("up"),
+      "U with every piece turned (never mirrored) so that `up`, in the piece's plane, is +v "
+      "(piece_orientation.h)");
   m.def(
       "export_pattern",
       [](const MatrixX2d& U, const MatrixX3i& F, const MatrixX3d& V, const std::string& svg,

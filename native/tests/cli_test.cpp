@@ -155,6 +155,21 @@ TEST(Cli, ProgressInALogIsALinePerStage) {
   EXPECT_TRUE(stages.count("fit") && stages.count("relax")) << r.output;
 }
 
+// The written pattern has the model's up (--up, default y) along +v: a back panel too, seen
+// from the front of the fabric (its x runs to the left).
+TEST(Cli, FitWritesUprightPatterns) {
+  const std::string out = tempPath("upright.obj");
+  const CliRun r = runCli("fit " + test::samplePath("garment_tshirt_back_diffavatar.obj") + " -o " + out + " -q");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const MeshData m = readMesh(out);
+  const auto correlation = [](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    const Eigen::VectorXd x = a.array() - a.mean(), y = b.array() - b.mean();
+    return x.dot(y) / (x.norm() * y.norm());
+  };
+  EXPECT_GT(correlation(m.V.col(1), m.U.col(1)), 0.99);
+  EXPECT_LT(correlation(m.V.col(0), m.U.col(0)), -0.95);
+}
+
 TEST(Cli, StrainLimitAsAPercentage) {
   const std::string out = tempPath("percent.obj"), report = tempPath("percent.json");
   const CliRun r = runCli("fit " + test::samplePath("dev_half_cylinder_cgal.obj") + " -o " + out +

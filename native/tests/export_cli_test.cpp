@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <Eigen/Geometry>
 #include <cstdio>
 #include <fstream>
 #include <regex>
@@ -50,6 +51,24 @@ TEST(ExportCli, WritesSvgDxfPdfAtTrueScale) {
   EXPECT_NE(s.find("<g id=\"front_seam\""), std::string::npos);
   EXPECT_NE(readText(dxf).find("$INSUNITS"), std::string::npos);
   EXPECT_EQ(readText(pdf).substr(0, 5), "%PDF-");
+}
+
+// A piece laid at an angle comes out upright for the model's up (--up, default y), with the
+// grain along it; --up none keeps it as in the file.
+TEST(ExportCli, PiecesAreUprightWithTheGrainAlongTheModelsUp) {
+  auto sheet = test::grid(8, 5, 40.0);
+  sheet.V.col(1) *= 25.0 / 40.0;  // 40 x 25 cm, y up, facing +z
+  const MatrixX2d turned = sheet.V.leftCols<2>() * Eigen::Rotation2Dd(1.0).toRotationMatrix().transpose();
+  const std::string obj = tempPath("turned.obj");
+  writeResultObj(obj, sheet.V, turned, sheet.F);
+  CliRun r = runCli("export " + obj + " --unit-scale 0.01 --no-test-rectangle --svg " + tempPath("up.svg"));
+  ASSERT_EQ(r.status, 0) << r.output;
+  // 400 x 250 mm, 10 mm allowance and 10 mm margin on each side.
+  EXPECT_NE(r.output.find("on a 440.00 x 290.00 mm sheet"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("grain 90.0 deg"), std::string::npos) << r.output;
+  r = runCli("export " + obj + " --unit-scale 0.01 --no-test-rectangle --up none --svg " + tempPath("none.svg"));
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(r.output.find("on a 440.00 x 290.00 mm sheet"), std::string::npos) << r.output;
 }
 
 TEST(ExportCli, InchesAndTiles) {
