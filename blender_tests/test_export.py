@@ -218,6 +218,8 @@ def test_operator_writes_all_three_in_scene_units(addon, tmp_path):
     seam = [e for e in doc.modelspace().query('POLYLINE[layer=="Panel"]') if e.is_closed and e.dxf.color == 1]
     pts = np.array([(v.dxf.location.x, v.dxf.location.y) for v in seam[0].vertices])
     assert closed_length(pts) == pytest.approx(2 * (400 + 250), rel=1e-6)  # float32 UVs
+    shafts = list(doc.modelspace().query('LINE[layer=="Panel"]'))
+    assert shafts and all(abs(e.dxf.end.x - e.dxf.start.x) < 1e-6 for e in shafts)  # Grain: Up, along +v
 
     # An imperial scene in centimetres: inches in the files, lengths still true.
     units = bpy.context.scene.unit_settings

@@ -57,8 +57,9 @@ class MESH_OT_flatfit_export_pattern(bpy.types.Operator, ExportHelper):
         name="Seam Allowance", subtype='DISTANCE', unit='LENGTH', min=0.0, soft_max=0.05,
         default=0.01, description="Cut line offset from the seam line (unset: 10 mm)")
     grain: EnumProperty(
-        name="Grain", default='PRINCIPAL', description="Direction of the grain line",
-        items=[('PRINCIPAL', "Principal Axis", "Along each piece's long axis"),
+        name="Grain", default='UP', description="Direction of the grain line",
+        items=[('UP', "Up", "Along the model's up (the scene's Z), as the pieces hang on it"),
+               ('PRINCIPAL', "Principal Axis", "Along each piece's long axis"),
                ('ANGLE', "Angle", "At Grain Angle from the pattern's U axis")])
     grain_angle: FloatProperty(name="Grain Angle", subtype='ANGLE', default=math.pi / 2,
                                description="Grain direction, counter-clockwise from U")
@@ -111,7 +112,7 @@ class MESH_OT_flatfit_export_pattern(bpy.types.Operator, ExportHelper):
                 dxf=base + ".dxf" if self.write_dxf else None,
                 pdf=base + ".pdf" if self.write_pdf else None,
                 unit=unit, unit_scale=unit_scale, seam_allowance=allowance_mm,
-                grain="principal" if self.grain == 'PRINCIPAL' else math.degrees(self.grain_angle),
+                grain={'UP': 90.0, 'PRINCIPAL': "principal"}.get(self.grain, math.degrees(self.grain_angle)),
                 name_prefix=obj.name, strain_colours=self.strain_colours,
                 strain_colour_max=self.strain_colour_max / 100.0,
                 test_rectangle=self.test_rectangle, tile=self.tile.lower(), overlap=self.overlap_mm)

@@ -56,13 +56,14 @@ def pattern_from_corners(V, tri_vertices, tri_uv):
 
 
 def export_pattern(U, F, V=None, svg=None, dxf=None, pdf=None, *, unit="mm", unit_scale=1.0,
-                   seam_allowance=DEFAULT_SEAM_ALLOWANCE_MM, grain="principal", names=None,
+                   seam_allowance=DEFAULT_SEAM_ALLOWANCE_MM, grain=90.0, names=None,
                    name_prefix="piece", strain_colours=False, strain_colour_max=0.05,
                    test_rectangle=True, tile="none", overlap=10.0, **more):
     """Writes the pattern (U #P by 2 in scene units, F #T by 3; V #P by 3 for strain colours)
     to each given path: svg, dxf (ASCII R12), pdf. Lengths (seam_allowance, overlap, and gap,
     margin, sheet_width, text_height, paper_margin in `more`) are millimetres; unit is the unit
-    of the files ("mm" or "in"). grain: "principal" or an angle in degrees from the u axis.
+    of the files ("mm" or "in"). grain: "principal" or an angle in degrees from the u axis (90,
+    the default: along +v, the model's up for a pattern the add-on laid upright).
     tile: "none", "a4" or "letter" (PDF). Returns the native summary dict (pieces with
     seam_length in mm, sheet_width/height in mm, written paths, pdf_pages)."""
     U = np.asarray(U)
