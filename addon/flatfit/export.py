@@ -122,6 +122,9 @@ class MESH_OT_flatfit_export_pattern(bpy.types.Operator, ExportHelper):
         names = ", ".join(p["name"] for p in result["pieces"])
         files = ", ".join(os.path.basename(p) for p in result["written"])
         self.report({'INFO'}, f"Exported {len(result['pieces'])} piece(s) ({names}) at 1:1 in {unit}: {files}")
+        warning = export_core.size_warning(result["pieces"], unit_scale)
+        if warning:
+            self.report({'WARNING'}, warning)
         return {'FINISHED'}
 
 

@@ -29,6 +29,20 @@ def unit_from_scene(system: str, scale_length: float) -> tuple[str, float]:
     return ("in" if system == 'IMPERIAL' else "mm"), float(scale_length)
 
 
+def size_warning(pieces, scale_length: float):
+    """A warning where a piece of `pieces` (export_pattern's summary, lengths in mm) is longer
+    than 3 m or shorter than 1 cm: most likely the scene's Unit Scale is not the model's unit
+    (a model in centimetres in a default scene exports 100 times too large). None otherwise."""
+    native = core.native()
+    for p in pieces:
+        metres = p["longest_extent"] / 1000.0
+        if not (native.SMALLEST_PLAUSIBLE_PIECE_METRES <= metres <= native.LARGEST_PLAUSIBLE_PIECE_METRES):
+            return (f'Piece "{p["name"]}" is {metres:.4g} m long at Unit Scale {scale_length:g} '
+                    "(metres per scene unit): for a model in centimetres set Scene > Units > Unit "
+                    "Scale to 0.01, in millimetres 0.001")
+    return None
+
+
 def pattern_from_corners(V, tri_vertices, tri_uv):
     """One pattern vertex per distinct (mesh vertex, UV) pair of the triangle corners.
 

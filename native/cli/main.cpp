@@ -116,10 +116,10 @@ struct FitArgs {
 };
 
 // A warning on stderr where a piece would be cut larger than 3 m or smaller than 1 cm in its
-// longest extent: most likely the mesh's unit is not what --unit-scale says.
+// longest extent (pattern_pieces.h): most likely the mesh's unit is not what --unit-scale says.
 void warnPieceSize(const MatrixX2d& U, double unitScale) {
   const double metres = (U.colwise().maxCoeff() - U.colwise().minCoeff()).maxCoeff() * unitScale;
-  if (metres > 3 || metres < 0.01)
+  if (metres > kLargestPlausiblePieceMetres || metres < kSmallestPlausiblePieceMetres)
     std::fprintf(stderr,
                  "flatfit: warning: the piece is %.4g m long at --unit-scale %g (metres per mesh unit); "
                  "a model in cm needs --unit-scale 0.01, one in mm 0.001\n",

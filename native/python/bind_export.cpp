@@ -79,6 +79,8 @@ ExportOptions exportOptionsFrom(const py::dict& d) {
 }  // namespace
 
 void bind_export(py::module_& m) {
+  m.attr("LARGEST_PLAUSIBLE_PIECE_METRES") = kLargestPlausiblePieceMetres;
+  m.attr("SMALLEST_PLAUSIBLE_PIECE_METRES") = kSmallestPlausiblePieceMetres;
   m.def(
       "orient_upright",
       [](const MatrixX2d& U, const MatrixX3d& V, const MatrixX3i& F, const Eigen::Vector3d& up) {
@@ -103,6 +105,7 @@ void bind_export(py::module_& m) {
           py::dict d;
           d["name"] = p.name;
           d["seam_length"] = p.seamLength;
+          d["longest_extent"] = p.longestExtent;
           d["area"] = p.area;
           d["grain_angle"] = p.grainAngle;
           d["num_faces"] = static_cast<int>(p.faces.rows());

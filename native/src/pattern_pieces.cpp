@@ -252,6 +252,7 @@ PatternPiece makePiece(const MatrixX2d& Umm, const MatrixX3i& F, const std::vect
   if (signedArea(p.seamLine[0]) < 0)
     for (auto& l : p.seamLine) l = l.colwise().reverse().eval();
   for (const auto& l : p.seamLine) p.seamLength += closedPolylineLength(l);
+  p.longestExtent = (p.seamLine[0].colwise().maxCoeff() - p.seamLine[0].colwise().minCoeff()).maxCoeff();
 
   // Area centroid and second moment of area from the triangles (orientation-independent).
   Eigen::Matrix2d second = Eigen::Matrix2d::Zero();

@@ -38,6 +38,11 @@ namespace flatfit {
 
 enum class LengthUnit { Millimetre, Inch };
 
+// A piece longer than this or shorter than that (metres, its longest extent) is most likely cut
+// at the wrong unit (a model in cm read as metres): the CLI and the add-on warn.
+inline constexpr double kLargestPlausiblePieceMetres = 3.0;
+inline constexpr double kSmallestPlausiblePieceMetres = 0.01;
+
 // Millimetres in one `unit` (1 or 25.4).
 double millimetresPer(LengthUnit unit);
 // "mm" or "in" (the SVG / CSS unit name).
@@ -79,6 +84,7 @@ struct PatternPiece {
   Eigen::Vector2d centroid{0, 0};              // area centroid (mm on the sheet)
   Eigen::Vector2d labelPosition{0, 0};         // where the name goes (mm on the sheet)
   double seamLength = 0;                       // mm, total length of the seam line loops
+  double longestExtent = 0;                    // mm, of the seam line along the sheet's x or y
   double area = 0;                             // mm^2, area of the piece in D
   Eigen::Vector2d boxMin{0, 0}, boxMax{0, 0};  // bounding box of the cut line on the sheet
 };

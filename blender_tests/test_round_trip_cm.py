@@ -1,0 +1,79 @@
+"""A designer's round trip on panels modelled in centimetres and imported with Blender's OBJ
+defaults into a default scene (1 unit = 1 m): the Pattern UV map is upright (the model's up
+along +v) for a front and a back panel, Export Pattern warns about the unit, and with Unit
+Scale 0.01 the SVG is the piece's true size."""
+import re
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+import helpers
+
+bpy = pytest.importorskip("bpy")
+
+
+def import_cm_panel(name):
+    """The sample OBJ (numbers in cm, y up) through Blender's importer with its defaults."""
+    bpy.ops.wm.obj_import(filepath=helpers.sample_path(name))
+    obj = bpy.context.selected_objects[0]
+    bpy.context.view_layer.objects.active = obj
+    return obj
+
+
+def fit(obj):
+    bpy.context.scene.flatfit.max_strain = 10.0
+    assert bpy.ops.mesh.flatfit_fit() == {'FINISHED'}
+
+
+def pattern_up_in_3d(obj):
+    """The world direction of the Pattern UV map's +v: the least-squares linear map from the
+    corners' UVs to their world positions, applied to (0, 1)."""
+    me = obj.data
+    uv = np.empty(2 * len(me.loops))
+    me.uv_layers["Pattern"].data.foreach_get("uv", uv)
+    vi = np.empty(len(me.loops), dtype=np.int64)
+    me.loops.foreach_get("vertex_index", vi)
+    co = np.empty(3 * len(me.vertices))
+    me.vertices.foreach_get("co", co)
+    M = np.array(obj.matrix_world)
+    X = co.reshape(-1, 3)[vi] @ M[:3, :3].T + M[:3, 3]
+    A = np.column_stack([uv.reshape(-1, 2), np.ones(len(vi))])
+    coef, *_ = np.linalg.lstsq(A, X, rcond=None)
+    return coef[1] / np.linalg.norm(coef[1])
+
+
+@pytest.mark.parametrize("name", ["garment_tshirt_front_diffavatar.obj", "garment_tshirt_back_diffavatar.obj"])
+def test_cm_panels_are_upright(addon, name):
+    obj = import_cm_panel(name)
+    fit(obj)
+    angle = np.degrees(np.arccos(np.clip(pattern_up_in_3d(obj) @ [0, 0, 1], -1, 1)))
+    assert angle < 10, f"{name}: the pattern's +v is {angle:.1f} degrees from the scene's Z"
+
+
+def test_export_warns_about_the_unit_and_is_true_size_with_its_scale(addon, tmp_path, capfd):
+    obj = import_cm_panel("garment_tshirt_front_diffavatar.obj")
+    fit(obj)
+    capfd.readouterr()
+    base = str(tmp_path / "front")
+    args = dict(filepath=base + ".svg", write_dxf=False, write_pdf=False, test_rectangle=False,
+                seam_allowance=0.0)
+    assert bpy.ops.mesh.flatfit_export_pattern(**args) == {'FINISHED'}
+    out = capfd.readouterr()
+    assert "Warning:" in out.out and "Unit Scale to 0.01" in out.out, out.out + out.err
+
+    units = bpy.context.scene.unit_settings
+    units.scale_length = 0.01
+    try:
+        assert bpy.ops.mesh.flatfit_export_pattern(**args) == {'FINISHED'}
+    finally:
+        units.scale_length = 1.0
+    out = capfd.readouterr()
+    assert "Unit Scale" not in out.out + out.err
+    width = float(re.fullmatch(r"([0-9.]+)mm", ET.parse(base + ".svg").getroot().get("width")).group(1))
+    me = obj.data
+    uv = np.empty(2 * len(me.loops))
+    me.uv_layers["Pattern"].data.foreach_get("uv", uv)
+    true_mm = np.ptp(uv.reshape(-1, 2)[:, 0]) * 0.01 * 1000  # UVs at true scale, in scene units (cm)
+    margins = 2 * 10.0
+    assert width - margins == pytest.approx(true_mm, rel=0.005)
