@@ -512,8 +512,8 @@ def test_panels_draw_buttons_results_and_advanced(addon):
     ops = [args[0] for name, args, _ in fit_panel.log if name == "operator"]
     assert ops == ["mesh.flatfit_fl_mesh", "mesh.flatfit_fit"]
     props = [args[1] for name, args, _ in fit_panel.log if name == "prop"]
-    assert props == ["material", "max_strain", "perturbations", "seed", "method", "keep_original",
-                     "create_pattern", "uv_mode", "piece_spacing"]
+    assert props == ["material", "max_strain", "method", "keep_original", "create_pattern", "uv_mode",
+                     "piece_spacing"]
     assert all(p in bpy.context.scene.flatfit.bl_rna.properties for p in props)
     assert "No fit yet" in draw(bpy.types.VIEW3D_PT_flatfit_results).texts()
 
@@ -521,7 +521,10 @@ def test_panels_draw_buttons_results_and_advanced(addon):
     results = draw(bpy.types.VIEW3D_PT_flatfit_results)
     texts = results.texts()
     assert "Result: Fit Flattenable" in texts and "Max strain" in texts and "Shape error E" in texts
-    assert any("limit 5 %" in t for t in texts)
+    assert any(t.endswith("% of 5 %") for t in texts)
+    # One result per row: each label is followed by its own value.
+    assert texts[texts.index("Max strain") + 1].endswith("% of 5 %")
+    assert texts[texts.index("Triangles") + 1].isdigit()
     assert any(name == "prop" and args[1] == "display" for name, args, _ in results.log)
     pattern_ops = [args[0] for name, args, _ in draw(bpy.types.VIEW3D_PT_flatfit_pattern).log
                    if name == "operator"]
@@ -531,8 +534,8 @@ def test_panels_draw_buttons_results_and_advanced(addon):
     assert adv.bl_parent_id == "VIEW3D_PT_flatfit_fit" and adv.bl_options == {'DEFAULT_CLOSED'}
     log = draw(adv).log
     props = [args[1] for name, args, _ in log if name == "prop"]
-    assert props == ["fit_tolerance", "w1", "w2", "bending", "perturb_magnitude", "anchors",
-                     "constrained_stages", "remesh_levels", "inflation_levels"]
+    assert props == ["perturbations", "seed", "fit_tolerance", "w1", "w2", "bending", "perturb_magnitude",
+                     "anchors", "constrained_stages", "remesh_levels", "inflation_levels"]
     assert ("column", (), {"heading": "Multiscale", "align": True}) in log
 
 

@@ -46,7 +46,7 @@ class VIEW3D_PT_flatfit_main(FlatfitPanelMixin, bpy.types.Panel):
 
 
 class VIEW3D_PT_flatfit_fit(FlatfitPanelMixin, bpy.types.Panel):
-    """Fit section: material / strain limit, perturbations, seed, method, output options."""
+    """Fit section: material / strain limit, method, output options."""
 
     bl_label = "Fit"
     bl_idname = "VIEW3D_PT_flatfit_fit"
@@ -58,8 +58,6 @@ class VIEW3D_PT_flatfit_fit(FlatfitPanelMixin, bpy.types.Panel):
         settings = context.scene.flatfit
         layout.prop(settings, "material")
         layout.prop(settings, "max_strain")  # always editable: a value of no preset selects Custom
-        layout.prop(settings, "perturbations")
-        layout.prop(settings, "seed")
         layout.prop(settings, "method")
         col = layout.column(heading="Output")
         col.prop(settings, "keep_original")
@@ -126,20 +124,14 @@ def _draw_verdict(context, layout, verdict, obj):
     if verdict.valid:
         box.label(text="Valid patch" if verdict.num_patches <= 1
                   else f"{verdict.num_patches} valid patches", icon='CHECKMARK')
-        grid = box.grid_flow(columns=2, even_columns=True, align=True)
-        grid.label(text="Triangles")
-        grid.label(text=str(verdict.num_faces))
-        grid.label(text="Vertices")
-        grid.label(text=str(verdict.num_vertices))
-        grid.label(text="Boundary vertices")
-        grid.label(text=str(verdict.num_boundary_vertices))
+        col = box.column(align=True)
+        _result_row(col, "Triangles", str(verdict.num_faces))
+        _result_row(col, "Vertices", str(verdict.num_vertices))
+        _result_row(col, "Boundary vertices", str(verdict.num_boundary_vertices))
         units = context.scene.unit_settings
-        grid.label(text="Area")
-        grid.label(text=bpy.utils.units.to_string(
+        _result_row(col, "Area", bpy.utils.units.to_string(
             units.system, 'AREA', verdict.area * units.scale_length ** 2))
-        grid.label(text="Boundary length")
-        grid.label(text=bpy.utils.units.to_string(
-            units.system, 'LENGTH', verdict.boundary_length * units.scale_length))
+        _result_row(col, "Boundary length", _length(units, verdict.boundary_length))
     else:
         box.alert = True
         box.label(text=verdict.problem.replace("_", " ").capitalize(), icon='ERROR')
@@ -149,6 +141,15 @@ def _draw_verdict(context, layout, verdict, obj):
                             f"{verdict.num_offending_faces} faces"))
 
 
+def _result_row(layout, label, value, alert=False):
+    """One result per row: its label, then its value, so the two can never be read apart."""
+    split = layout.split(factor=0.42, align=True)
+    split.label(text=label)
+    value_row = split.row()
+    value_row.alert = alert
+    value_row.label(text=value)
+
+
 def _draw_fit_result(context, layout, fit, obj):
     box = layout.box()
     title = "Fit Flattenable" if fit.method == "direct" else "Make Flattenable"
@@ -156,31 +157,20 @@ def _draw_fit_result(context, layout, fit, obj):
     box.label(text=f"Result: {title}", icon='ERROR' if over else 'CHECKMARK')
     box.label(text=fit.object_name + (f" ({fit.num_patches} patches)" if fit.num_patches > 1 else ""),
               icon='OUTLINER_OB_MESH')
-    grid = box.grid_flow(columns=2, even_columns=True, align=True)
-    grid.label(text="Max strain")
-    row = grid.row()
-    row.alert = over
-    row.label(text=f"{100 * fit.max_principal_strain:.3g} % (limit {100 * fit.strain_limit:.3g} %)")
-    grid.label(text="Area over limit")
-    row = grid.row()
-    row.alert = fit.area_over_limit > 0 and fit.method == "direct"
-    row.label(text=f"{100 * fit.area_over_limit:.3g} %")
-    grid.label(text="On edges")
-    grid.label(text=f"max {100 * fit.max_strain:.3g} %, mean {100 * fit.mean_strain:.3g} %")
     units = context.scene.unit_settings
-    grid.label(text="Shape error E")
-    grid.label(text=_length(units, fit.shape_error))
-    grid.label(text="E / diagonal")
-    grid.label(text=f"{fit.shape_error_over_diagonal:.3g}")
-    grid.label(text="Max distance")
-    grid.label(text=_length(units, fit.max_distance))
-    grid.label(text="Time")
-    grid.label(text=f"{fit.seconds:.2f} s")
-    if fit.method == "direct":
-        grid.label(text="On own mesh")
-        grid.label(text=f"{fit.own_mesh_patches} of {fit.num_patches} patches")
-    grid.label(text="Triangles")
-    grid.label(text=str(fit.num_faces))
+    col = box.column(align=True)
+    direct = fit.method == "direct"
+    _result_row(col, "Max strain", f"{100 * fit.max_principal_strain:.3g} % of {100 * fit.strain_limit:.3g} %",
+                alert=over)
+    _result_row(col, "Area over", f"{100 * fit.area_over_limit:.3g} %", alert=fit.area_over_limit > 0 and direct)
+    _result_row(col, "On edges", f"max {100 * fit.max_strain:.3g} %, mean {100 * fit.mean_strain:.3g} %")
+    _result_row(col, "Max distance", _length(units, fit.max_distance))
+    _result_row(col, "Shape error E", _length(units, fit.shape_error))
+    _result_row(col, "E / diagonal", f"{fit.shape_error_over_diagonal:.3g}")
+    _result_row(col, "Time", f"{fit.seconds:.2f} s")
+    if direct:
+        _result_row(col, "On own mesh", f"{fit.own_mesh_patches} of {fit.num_patches} patches")
+    _result_row(col, "Triangles", str(fit.num_faces))
     if fit.strain_measure == "edge" and fit.method == "direct":
         _wrapped_label(box, "Multiscale keeps the limit on edges only: triangles may stretch more "
                        "(see Area over limit). Method Direct keeps it in every triangle.", context)
@@ -208,8 +198,8 @@ def _length(units, value):
 
 
 class VIEW3D_PT_flatfit_advanced(FlatfitPanelMixin, bpy.types.Panel):
-    """Advanced (collapsed, under Fit): the fitting weights and tolerance, the perturbation's
-    size and anchors, the constrained fitting's stages and the optional multiscale refinement
+    """Advanced (collapsed, under Fit): method Direct's perturbations and seed, the fitting
+    weights and tolerance, the perturbation's size and anchors, the constrained fitting's stages and the optional multiscale refinement
     steps."""
 
     bl_label = "Advanced"
@@ -222,8 +212,8 @@ class VIEW3D_PT_flatfit_advanced(FlatfitPanelMixin, bpy.types.Panel):
         layout.use_property_split = True
         layout.use_property_decorate = False
         settings = context.scene.flatfit
-        for name in ("fit_tolerance", "w1", "w2", "bending", "perturb_magnitude", "anchors",
-                     "constrained_stages"):
+        for name in ("perturbations", "seed", "fit_tolerance", "w1", "w2", "bending",
+                     "perturb_magnitude", "anchors", "constrained_stages"):
             layout.prop(settings, name)
         col = layout.column(heading="Multiscale", align=True)
         col.active = settings.method != 'DIRECT'  # shown dimmed where they cannot apply
