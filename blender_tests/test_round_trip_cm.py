@@ -1,7 +1,9 @@
 """A designer's round trip on panels modelled in centimetres and imported with Blender's OBJ
 defaults into a default scene (1 unit = 1 m): the Pattern UV map is upright (the model's up
 along +v) for a front and a back panel, Export Pattern warns about the unit, and with Unit
-Scale 0.01 the SVG is the piece's true size."""
+Scale 0.01 the SVG is the piece's true size. And what a script writer reads: every scene
+property is in docs/addon.md with its default, and its scripting example runs."""
+import os
 import re
 import xml.etree.ElementTree as ET
 
@@ -77,3 +79,33 @@ def test_export_warns_about_the_unit_and_is_true_size_with_its_scale(addon, tmp_
     true_mm = np.ptp(uv.reshape(-1, 2)[:, 0]) * 0.01 * 1000  # UVs at true scale, in scene units (cm)
     margins = 2 * 10.0
     assert width - margins == pytest.approx(true_mm, rel=0.005)
+
+
+def addon_doc():
+    with open(os.path.join(os.path.dirname(helpers.SAMPLES_DIR), "docs", "addon.md"), encoding="utf-8") as fh:
+        return fh.read()
+
+
+def test_every_scene_property_is_documented(addon):
+    """docs/addon.md's table lists every property of Scene.flatfit, with its default."""
+    doc = addon_doc().split("## Scene properties")[1].split("\n## ")[0]
+    rows = dict(re.findall(r"^\| `(\w+)` \|[^|]+\|\s*([^|]*?)\s*\|", doc, flags=re.M))
+    props = [p for p in bpy.context.scene.flatfit.bl_rna.properties if p.identifier not in ("rna_type", "name")]
+    assert sorted(rows) == sorted(p.identifier for p in props), set(rows) ^ {p.identifier for p in props}
+    for p in props:
+        if p.type in ('INT', 'FLOAT', 'BOOLEAN', 'ENUM'):
+            shown = rows[p.identifier].strip().strip("`")
+            value = repr(p.default) if p.type == 'ENUM' else str(round(p.default, 6) if p.type == 'FLOAT' else p.default)
+            assert shown == value, f"{p.identifier}: documented {shown}, default {value}"
+
+
+def test_the_documented_script_runs(addon, capfd):
+    script = re.search(r"A script that fits.*?```python\n(.*?)```", addon_doc(), flags=re.S).group(1)
+    obj = import_cm_panel("garment_tshirt_front_diffavatar.obj")
+    capfd.readouterr()
+    exec(compile(script, "docs/addon.md", "exec"), {})
+    out = capfd.readouterr().out
+    assert re.search(r"max strain [0-9.]+ % \(limit 2 %\), E/diagonal", out), out
+    settings = bpy.context.scene.flatfit
+    assert settings.material == 'CUSTOM' and settings.last_fit.max_principal_strain <= 0.02 + 1e-6
+    assert obj.data.uv_layers.get("Pattern") is not None

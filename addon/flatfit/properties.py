@@ -131,8 +131,9 @@ class FLATFIT_PG_settings(bpy.types.PropertyGroup):
 
     max_strain: FloatProperty(
         name="Max Strain",
-        description=("Largest stretch or compression allowed on any edge between the 3D result and "
-                     "the flat pattern (1 % leather, 5 % cotton, 10 % neoprene)"),
+        description=("Largest stretch or compression allowed in any triangle, in any direction, "
+                     "between the 3D result and the flat pattern (1 % leather, 5 % cotton, 10 % "
+                     "neoprene)"),
         # The range every interface shares (core.MIN_STRAIN_LIMIT, MAX_STRAIN_LIMIT), in percent.
         subtype='PERCENTAGE', default=5.0, min=0.01, max=50.0, soft_min=0.5, soft_max=15.0,
         precision=1, step=10, update=_max_strain_changed)
