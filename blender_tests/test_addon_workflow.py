@@ -5,6 +5,7 @@ way a run can end early without leaving a mesh half-written."""
 
 import json
 import os
+import re
 import subprocess
 
 import numpy as np
@@ -515,7 +516,7 @@ def test_batch_script(addon, tmp_path):
     run = _run_batch(tmp_path, "--object", "Panels", "--max-strain", "0.05", "--out", str(out),
                      "--obj", str(obj_path), "--report", str(report), "--pattern-object")
     assert run.returncode == 0, run.stdout + run.stderr
-    assert "flatfit: patch" in run.stdout  # progress lines
+    assert re.search(r"flatfit: \d+ % \(.*\), patch [12] of 2", run.stdout), run.stdout  # progress lines
     assert out.is_file() and obj_path.is_file() and report.is_file()
     figures = json.loads(report.read_text())
     assert figures["max_strain"] <= 0.05 + 1e-6 and figures["patches"] == ["Panels piece 1",

@@ -3,6 +3,8 @@ colour / scalar attributes), strain recomputed here from the UV map and the worl
 the boundary kept, undo, and every failure (bad patch, FitError, UV-map limit, an exception
 after the native call, cancel) leaving the mesh exactly as it was."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -622,3 +624,26 @@ def test_invoke_in_background_runs_synchronously(addon):
     helpers.make_object("invoke", V, quads)
     assert bpy.ops.mesh.flatfit_fl_mesh('INVOKE_DEFAULT') == {'FINISHED'}
     assert bpy.context.scene.flatfit.last_fit.method == "fl"
+
+
+def test_progress_is_one_monotone_percentage_with_the_stage(addon):
+    """What the status bar shows while a fit runs: the percentage never goes back."""
+    operators = addon.operators
+    V, quads = paraboloid(8)
+    F = np.array(helpers.triangles_of(quads), dtype=np.int32)
+    job = operators.FitJob(V, F, np.repeat(np.arange(len(quads)), 2), dict(method="auto", max_strain=0.01))
+    seen = []
+    original = job.progress
+
+    def record(*args, **kwargs):
+        ok = original(*args, **kwargs)
+        seen.append((job.overall, job.status_text()))
+        return ok
+
+    job.progress = record
+    job.start()
+    job.join(120)
+    assert job.error is None and len(seen) > 3
+    overall = [o for o, _ in seen]
+    assert all(b >= a for a, b in zip(overall, overall[1:]))
+    assert all(re.fullmatch(r"\d+ % \([a-z ]+(, candidate \d+ of \d+)?\)", t) for _, t in seen), seen[:5]

@@ -30,11 +30,18 @@ DISTANCE_COLORS = "Fit Error"
 DISTANCE_VALUES = "flatfit_distance"
 
 # Share of the whole run each stage takes (progress bar only), per method.
-_STAGE_SPANS = {
+_STAGE_SPANS = {  # the part of the bar each stage's own fraction fills (the bar never goes back)
     "fl": {"fl_mesh": (0.0, 0.9), "layout": (0.9, 1.0)},
-    "direct": {"fl_mesh": (0.0, 0.3), "layout": (0.3, 0.35), "fit": (0.35, 0.6),
-               "relax": (0.6, 0.8), "constrained_fit": (0.8, 1.0)},
-}  # other stages (multiscale) leave the bar where it is
+    # Auto's try on the patch's own mesh, then (where it does not reach the limit) Direct.
+    "direct": {"strain_limit": (0.0, 0.3), "principal_strain": (0.3, 0.4), "fl_mesh": (0.0, 0.3),
+               "layout": (0.3, 0.35), "fit": (0.35, 0.6), "relax": (0.6, 0.8),
+               "constrained_fit": (0.8, 1.0)},
+    # The coarse fit (Direct's stages) first, then the refinement levels and the last relaxation.
+    "multiscale": {"cvd": (0.0, 0.05), "fl_mesh": (0.05, 0.15), "layout": (0.15, 0.17),
+                   "fit": (0.17, 0.25), "relax": (0.25, 0.3), "constrained_fit": (0.3, 0.35),
+                   "refine": (0.35, 0.9), "relax_springs": (0.9, 1.0)},
+}
+_MULTISCALE_ABOVE_TRIANGLES = 20000  # method Auto (pipeline.h: FitOptions::multiscaleAboveFaces)
 
 
 def _mesh_object_poll(context) -> bool:
@@ -245,6 +252,9 @@ class FitJob:
         self.gap = gap
         self.fit_kwargs = dict(fit_kwargs)
         self.method = self.fit_kwargs.get("method", "direct")
+        multiscale = self.method == "multiscale" or (
+            self.method == "auto" and len(F) > _MULTISCALE_ABOVE_TRIANGLES)
+        self._spans = "fl" if self.method == "fl" else "multiscale" if multiscale else "direct"
         self.echo = echo  # print progress lines (background mode)
         self.stage = "starting"
         self.fraction = 0.0  # within the stage
@@ -265,7 +275,7 @@ class FitJob:
         self.stage, self.fraction = stage, float(fraction)
         self.candidate, self.candidates = int(candidate), int(candidates)
         self.patch, self.patches = int(patch), int(patches)
-        spans = _STAGE_SPANS.get("fl" if self.method == "fl" else "direct", {})
+        spans = _STAGE_SPANS[self._spans]
         before = self._patch_overall.get(self.patch, 0.0)
         lo, hi = spans.get(stage, (before, before))
         if stage == "done":
@@ -281,12 +291,14 @@ class FitJob:
         return not self.cancel_requested
 
     def status_text(self) -> str:
-        text = f"{self.stage.replace('_', ' ')} {100 * self.fraction:.0f} %"
+        """The whole run's percentage (never going back), then the stage now running."""
+        stage = self.stage.replace('_', ' ')
         if self.candidates > 1:
-            text += f" (candidate {self.candidate + 1} of {self.candidates})"
+            stage += f", candidate {self.candidate + 1} of {self.candidates}"
+        text = f"{100 * self.overall:.0f} % ({stage})"
         if self.patches > 1:
             name = self.names[self.patch] if self.names and self.patch < len(self.names) else ""
-            text = f"patch {self.patch + 1} of {self.patches} {name}: {text}"
+            text = f"{text}, patch {self.patch + 1} of {self.patches} {name}".rstrip()
         return text
 
     def cancel(self):
