@@ -46,9 +46,12 @@ def pattern_up_in_3d(obj):
 
 
 @pytest.mark.parametrize("name", ["garment_tshirt_front_diffavatar.obj", "garment_tshirt_back_diffavatar.obj"])
-def test_cm_panels_are_upright(addon, name):
+def test_cm_panels_are_upright(addon, name, capfd):
     obj = import_cm_panel(name)
+    capfd.readouterr()
     fit(obj)
+    out = capfd.readouterr().out
+    assert "Warning:" in out and "Unit Scale to 0.01" in out, out  # a 60 m piece in a default scene
     angle = np.degrees(np.arccos(np.clip(pattern_up_in_3d(obj) @ [0, 0, 1], -1, 1)))
     assert angle < 10, f"{name}: the pattern's +v is {angle:.1f} degrees from the scene's Z"
 

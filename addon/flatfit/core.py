@@ -187,6 +187,21 @@ def require_patch(V, F) -> CheckResult:
 
 # --- fitting ----------------------------------------------------------------------------------
 
+def piece_size_warning(named_lengths, scale_length: float):
+    """A warning where a piece, given as (name, longest extent in scene units), would be cut
+    longer than 3 m or shorter than 1 cm at `scale_length` metres per scene unit: most likely
+    the scene's Unit Scale is not the model's unit (a model in centimetres in a default scene
+    comes out 100 times too large). None otherwise."""
+    lo, hi = native().SMALLEST_PLAUSIBLE_PIECE_METRES, native().LARGEST_PLAUSIBLE_PIECE_METRES
+    for name, length in named_lengths:
+        metres = length * scale_length
+        if not lo <= metres <= hi:
+            return (f'Piece "{name}" is {metres:.4g} m long at Unit Scale {scale_length:g} '
+                    "(metres per scene unit): for a model in centimetres set Scene > Units > Unit "
+                    "Scale to 0.01, in millimetres 0.001")
+    return None
+
+
 def orient_upright(U, V, F, up=(0.0, 0.0, 1.0)):
     """U (#n by 2) with every piece turned, never mirrored, as a pattern maker lays it: the
     model's `up` (Blender: the scene's Z), in the piece's plane, along +v, the piece seen from

@@ -30,17 +30,10 @@ def unit_from_scene(system: str, scale_length: float) -> tuple[str, float]:
 
 
 def size_warning(pieces, scale_length: float):
-    """A warning where a piece of `pieces` (export_pattern's summary, lengths in mm) is longer
-    than 3 m or shorter than 1 cm: most likely the scene's Unit Scale is not the model's unit
-    (a model in centimetres in a default scene exports 100 times too large). None otherwise."""
-    native = core.native()
-    for p in pieces:
-        metres = p["longest_extent"] / 1000.0
-        if not (native.SMALLEST_PLAUSIBLE_PIECE_METRES <= metres <= native.LARGEST_PLAUSIBLE_PIECE_METRES):
-            return (f'Piece "{p["name"]}" is {metres:.4g} m long at Unit Scale {scale_length:g} '
-                    "(metres per scene unit): for a model in centimetres set Scene > Units > Unit "
-                    "Scale to 0.01, in millimetres 0.001")
-    return None
+    """core.piece_size_warning for export_pattern's summary (`pieces`, lengths in mm)."""
+    metres_per_unit = scale_length
+    return core.piece_size_warning(
+        [(p["name"], p["longest_extent"] / 1000.0 / metres_per_unit) for p in pieces], scale_length)
 
 
 def pattern_from_corners(V, tri_vertices, tri_uv):

@@ -519,6 +519,12 @@ class FitOperatorBase:
             self.report({'ERROR'}, f"{self.bl_label}: {err}")
             return {'CANCELLED'}
         self.report({'INFO'}, figures)
+        units = context.scene.unit_settings
+        warning = core.piece_size_warning(
+            [(pf.patch.name or obj.name, float(np.ptp(pf.U, axis=0).max())) for pf in job.result.patches],
+            units.scale_length)
+        if warning:
+            self.report({'WARNING'}, warning)
         return {'FINISHED'}
 
     def write_back(self, context, obj, job) -> str:
