@@ -251,15 +251,23 @@ def test_lengths_in_scene_units(addon):
         panel = FakePanel()
         bpy.types.VIEW3D_PT_flatfit_results.draw(panel, bpy.context)
         texts = panel.texts()
-        i = texts.index("Shape error E")
         fit = s.last_fit
-        assert texts[i + 1] == f"{fit.shape_error:.4g} mm"  # 1 Blender unit = 1 mm here
-        i = texts.index("Max distance")
-        assert texts[i + 1] == f"{fit.max_distance:.4g} mm"
+        to_metres = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "µm": 1e-6}
+
+        def shown_metres(text):
+            number, unit = text.split()
+            return float(number) * to_metres[unit]
+
+        # 1 Blender unit = 1 mm here; shown in mm, or a smaller unit where mm would read 0.0x.
+        i = texts.index("Mean dist. E")
+        assert shown_metres(texts[i + 1]) == pytest.approx(fit.shape_error * 0.001, rel=1e-3)
+        i = texts.index("Max dist.")
+        assert shown_metres(texts[i + 1]) == pytest.approx(fit.max_distance * 0.001, rel=1e-3)
+        assert texts[i + 1].endswith(" mm") == (fit.max_distance >= 0.1)
         units.length_unit = 'CENTIMETERS'
         panel = FakePanel()
         bpy.types.VIEW3D_PT_flatfit_results.draw(panel, bpy.context)
-        assert panel.texts()[i + 1] == f"{fit.max_distance / 10:.4g} cm"
+        assert shown_metres(panel.texts()[i + 1]) == pytest.approx(fit.max_distance * 0.001, rel=1e-3)
     finally:
         units.system, units.scale_length = saved[:2]
         units.length_unit = saved[2]

@@ -522,7 +522,7 @@ def test_panels_draw_buttons_results_and_advanced(addon):
     assert run_op("flatfit_fit")[0] == {'FINISHED'}
     results = draw(bpy.types.VIEW3D_PT_flatfit_results)
     texts = results.texts()
-    assert "Result: Fit Flattenable" in texts and "Max strain" in texts and "Shape error E" in texts
+    assert "Result: Fit Flattenable" in texts and "Max strain" in texts and "Mean dist. E" in texts
     assert any(t.endswith("% of 5 %") for t in texts)
     # One result per row: each label is followed by its own value.
     assert texts[texts.index("Max strain") + 1].endswith("% of 5 %")

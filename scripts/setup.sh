@@ -8,6 +8,7 @@ packages=(
   python3.11 python3.11-dev python3-numpy python3-pytest
   blender
   libpolyclipping-dev libdxflib-dev libcairo2-dev pkg-config python3-ezdxf librsvg2-bin
+  xvfb xauth
   clang libclang-rt-14-dev
 )
 missing=()

@@ -59,11 +59,12 @@ class VIEW3D_PT_flatfit_fit(FlatfitPanelMixin, bpy.types.Panel):
         layout.prop(settings, "material")
         layout.prop(settings, "max_strain")  # always editable: a value of no preset selects Custom
         layout.prop(settings, "method")
-        col = layout.column(heading="Output")
+        col = layout.column(align=True)
+        col.use_property_split = False  # full width: the check boxes' names are long
         col.prop(settings, "keep_original")
         col.prop(settings, "create_pattern")
         layout.prop(settings, "uv_mode")
-        layout.prop(settings, "piece_spacing")
+        layout.prop(settings, "piece_spacing", text="Spacing")
         col = layout.column(align=True)
         col.use_property_split = False
         col.operator("mesh.flatfit_fl_mesh", icon='MOD_UVPROJECT')
@@ -127,11 +128,11 @@ def _draw_verdict(context, layout, verdict, obj):
         col = box.column(align=True)
         _result_row(col, "Triangles", str(verdict.num_faces))
         _result_row(col, "Vertices", str(verdict.num_vertices))
-        _result_row(col, "Boundary vertices", str(verdict.num_boundary_vertices))
+        _result_row(col, "Boundary", str(verdict.num_boundary_vertices))
         units = context.scene.unit_settings
         _result_row(col, "Area", bpy.utils.units.to_string(
             units.system, 'AREA', verdict.area * units.scale_length ** 2))
-        _result_row(col, "Boundary length", _length(units, verdict.boundary_length))
+        _result_row(col, "Outline", _length(units, verdict.boundary_length))
     else:
         box.alert = True
         box.label(text=verdict.problem.replace("_", " ").capitalize(), icon='ERROR')
@@ -143,7 +144,7 @@ def _draw_verdict(context, layout, verdict, obj):
 
 def _result_row(layout, label, value, alert=False):
     """One result per row: its label, then its value, so the two can never be read apart."""
-    split = layout.split(factor=0.42, align=True)
+    split = layout.split(factor=0.45, align=True)
     split.label(text=label)
     value_row = split.row()
     value_row.alert = alert
@@ -163,13 +164,13 @@ def _draw_fit_result(context, layout, fit, obj):
     _result_row(col, "Max strain", f"{100 * fit.max_principal_strain:.3g} % of {100 * fit.strain_limit:.3g} %",
                 alert=over)
     _result_row(col, "Area over", f"{100 * fit.area_over_limit:.3g} %", alert=fit.area_over_limit > 0 and direct)
-    _result_row(col, "On edges", f"max {100 * fit.max_strain:.3g} %, mean {100 * fit.mean_strain:.3g} %")
-    _result_row(col, "Max distance", _length(units, fit.max_distance))
-    _result_row(col, "Shape error E", _length(units, fit.shape_error))
-    _result_row(col, "E / diagonal", f"{fit.shape_error_over_diagonal:.3g}")
+    _result_row(col, "Edges", f"{100 * fit.max_strain:.3g} % max")
+    _result_row(col, "Max dist.", _length(units, fit.max_distance))
+    _result_row(col, "Mean dist. E", _length(units, fit.shape_error))
+    _result_row(col, "E / diag.", f"{fit.shape_error_over_diagonal:.3g}")
     _result_row(col, "Time", f"{fit.seconds:.2f} s")
     if direct:
-        _result_row(col, "On own mesh", f"{fit.own_mesh_patches} of {fit.num_patches} patches")
+        _result_row(col, "Own mesh", f"{fit.own_mesh_patches} of {fit.num_patches}")
     _result_row(col, "Triangles", str(fit.num_faces))
     if fit.strain_measure == "edge" and fit.method == "direct":
         _wrapped_label(box, "Multiscale keeps the limit on edges only: triangles may stretch more "
@@ -187,14 +188,16 @@ _LENGTH_UNITS = {  # Scene.unit_settings.length_unit -> (metres, suffix)
 
 def _length(units, value):
     """A length in Blender units as the scene shows lengths: times the unit scale, in the
-    scene's length unit (adaptive: Blender's own choice)."""
+    scene's length unit, or Blender's adaptive choice (mm, µm, ...) where that unit would show
+    it as a small fraction (0.09 mm, not 9.2e-05 m)."""
     if units.system == 'NONE':
         return f"{value * units.scale_length:.4g}"
     metres = value * units.scale_length
     if units.length_unit in _LENGTH_UNITS:
         factor, suffix = _LENGTH_UNITS[units.length_unit]
-        return f"{metres / factor:.4g} {suffix}"
-    return bpy.utils.units.to_string(units.system, 'LENGTH', metres, precision=4, split_unit=False)
+        if metres == 0 or abs(metres / factor) >= 0.1:
+            return f"{metres / factor:.4g} {suffix}"
+    return bpy.utils.units.to_string(units.system, 'LENGTH', metres, precision=3, split_unit=False)
 
 
 class VIEW3D_PT_flatfit_advanced(FlatfitPanelMixin, bpy.types.Panel):
@@ -226,7 +229,9 @@ def _wrapped_label(layout, text, context, width_chars=None):
     import textwrap
     if width_chars is None:
         width = context.region.width if context.region else 300
-        width_chars = max(20, int(width / 7))
+        # About 8.5 pixels per character of the UI font at its default size (measured on the
+        # panel's screenshot, docs/images/addon_panel.png).
+        width_chars = max(20, int(width / (8.5 * bpy.context.preferences.view.ui_scale)))
     col = layout.column(align=True)
     for line in textwrap.wrap(text, width_chars):
         col.label(text=line)
