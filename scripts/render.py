@@ -1,12 +1,13 @@
 """Renders a flatfit result (3D mesh M beside its flat pattern D, both coloured by strain) to a PNG.
 
     blender --background --factory-startup --python-exit-code 1 --python scripts/render.py -- \
-        RESULT.obj OUT.png [--patch P.obj] [--max-strain 0.05] [--width 1600] [--height 800]
+        RESULT.obj OUT.png [--patch P.obj] [--max-strain 0.05] [--unit-scale 0.01] [--width 1600] [--height 800]
 
 RESULT.obj is the file contract of the CLI: `v` (M), `vt` (D at true scale, one per vertex),
 `f a/a b/b c/c`. Per-vertex strain (the max principal strain of the vertex's triangles) comes
 from the native metrics; --patch P.obj adds the shape error against the input patch to the
-caption (without it the result stands in for P: strain only). Colours run blue (0) -> green ->
+caption (without it the result stands in for P: strain only), with the largest deviation
+from P in mm; a scale bar in cm sits under the pattern (--unit-scale: metres per OBJ unit). Colours run blue (0) -> green ->
 yellow -> red (the strain limit, --max-strain); magenta marks strain above the limit.
 
 OBJ files are y-up: the picture shows M with its average normal towards the camera and y up;
@@ -189,9 +190,18 @@ def render(args):
     figures = (f"max strain {100 * m['max_principal_strain']:.2f} % in triangles, "
                f"mean {100 * m['mean_principal_strain']:.2f} %")
     if args.patch:
-        figures += f", E/diagonal {m['shape_error_over_diagonal']:.2g}"
+        deviation_mm = 1000 * args.unit_scale * m["max_distance_m_to_p"]
+        deviation = f"{deviation_mm:.2g} mm" if deviation_mm >= 0.01 else "< 0.01 mm"
+        figures += f", max deviation {deviation}, E/diagonal {m['shape_error_over_diagonal']:.2g}"
     text_object(bpy, mesh_io, f"{figures}   ({limit_text})",
                 ((lo[0] + hi[0]) / 2, -1e-3 * height, hi[2] + 0.9 * caption), caption)
+    # A scale bar under the pattern: a round length in cm (or m) about a third of its width.
+    length_m = _round_length(0.35 * np.ptp(Ud[:, 0]) * args.unit_scale)
+    bar = np.array([Ud[:, 0].min(), Ud[:, 0].min() + length_m / args.unit_scale])
+    z_bar = lo[2] - 0.5 * caption
+    _solid_bar(bpy, mesh_io, bar, z_bar - 0.12 * caption, z_bar + 0.12 * caption)
+    text_object(bpy, mesh_io, f"{100 * length_m:.3g} cm" if length_m < 1 else f"{length_m:.3g} m",
+                (bar[1] + 0.3 * caption, -1e-3 * height, z_bar - 0.3 * caption), 0.7 * caption, align='LEFT')
     bar_x, bar_w = hi[0] + 0.6 * caption, 0.6 * caption
     _colour_bar(bpy, mesh_io, display, args.max_strain, x=bar_x, z0=lo[2], z1=hi[2], width=bar_w)
     for label, z in (("0 %", lo[2]), (f"{100 * args.max_strain:.3g} %", hi[2] - 0.7 * caption)):
@@ -259,6 +269,19 @@ def _world_bounds(bpy):
     return lo, hi
 
 
+def _round_length(metres):
+    """The largest of 1, 2, 5 times a power of ten not above `metres` (a scale bar's length)."""
+    power = 10.0 ** np.floor(np.log10(metres))
+    return max(k * power for k in (1, 2, 5) if k * power <= metres)
+
+
+def _solid_bar(bpy, mesh_io, xs, z0, z1):
+    """A dark rectangle from xs[0] to xs[1], z0 to z1 (the scale bar)."""
+    V = np.array([[xs[0], 0, z0], [xs[1], 0, z0], [xs[1], 0, z1], [xs[0], 0, z1]], dtype=np.float64)
+    F = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int32)
+    colored_object(bpy, mesh_io, "scale_bar", V, F, np.tile([0.05, 0.05, 0.05, 1.0], (4, 1)))
+
+
 def _colour_bar(bpy, mesh_io, display, limit, x, z0, z1, width, steps=32):
     """A vertical strip coloured 0 .. limit (bottom to top), right of the pictures."""
     z = np.linspace(z0, z1, steps + 1)
@@ -278,11 +301,16 @@ def parse(argv):
     p.add_argument("--patch", help="input patch OBJ (for the shape error in the caption)")
     p.add_argument("--max-strain", type=float, default=0.05,
                    help="strain of the red end of the colour scale, fraction (default 0.05)")
+    p.add_argument("--unit-scale", type=float, default=1.0,
+                   help="metres per unit of the OBJ, for the scale bar and the deviation in mm "
+                        "(default 1; 0.01 for a model in cm)")
     p.add_argument("--width", type=int, default=1600)
     p.add_argument("--height", type=int, default=800)
     args = p.parse_args(argv)
     if not args.max_strain > 0:
         p.error("--max-strain must be positive (a fraction: 0.05 = 5 %)")
+    if not args.unit_scale > 0:
+        p.error("--unit-scale must be positive (metres per unit: 0.01 for centimetres)")
     return args
 
 
