@@ -321,6 +321,88 @@ void translatePiece(PatternPiece& p, const Eigen::Vector2d& t) {
   p.boxMax += t;
 }
 
+// Where every piece has the same grain direction, whether it runs along the sheet's y axis
+// (+1), its x axis (0), or neither or not all the same (-1).
+int commonGrainAxis(const std::vector<PatternPiece>& pieces) {
+  int axis = -2;
+  for (const PatternPiece& p : pieces) {
+    const double a = std::fmod(std::abs(p.grainAngle), 180.0);
+    const int k = std::abs(a - 90) < 1 ? 1 : (a < 1 || a > 179) ? 0 : -1;
+    if (k < 0 || (axis != -2 && axis != k)) return -1;
+    axis = k;
+  }
+  return axis == -2 ? -1 : axis;
+}
+
+struct Box {
+  int piece;  // -1: the test rectangle
+  Eigen::Vector2d size;
+};
+
+// Shelf packing of `boxes` (tallest first) into `width`: each box's (left, distance of its
+// bottom from the top), and the width and height used.
+struct Shelves {
+  std::vector<Eigen::Vector2d> place;
+  double width = 0, height = 0;
+};
+
+Shelves shelve(const std::vector<Box>& boxes, double width, double gap) {
+  Shelves s;
+  double x = 0, shelfTop = 0, shelfHeight = 0;
+  for (const Box& b : boxes) {
+    if (x > 0 && x + b.size.x() > width + 1e-9) {
+      shelfTop += shelfHeight + gap;
+      x = 0;
+      shelfHeight = 0;
+    }
+    s.place.emplace_back(x, shelfTop + b.size.y());
+    x += b.size.x() + gap;
+    s.width = std::max(s.width, x - gap);
+    shelfHeight = std::max(shelfHeight, b.size.y());
+  }
+  s.height = shelfTop + shelfHeight;
+  return s;
+}
+
+// Shelf packing of the pieces' bounding boxes (tallest first; the test rectangle is one more
+// box) into options.sheetWidth, or where that is 0 into the width, among those that start a
+// new shelf after 1, 2, ... boxes, whose sheet is closest to `aspect` times as tall as wide
+// (ties: the smaller sheet). Sets the sheet's size and moves the pieces there.
+void packPieces(PatternPiecesResult& r, const PatternPiecesOptions& o, double aspect) {
+  const int numPieces = static_cast<int>(r.pieces.size());
+  std::vector<Box> boxes;
+  for (int k = 0; k < numPieces; ++k) boxes.push_back({k, r.pieces[k].boxMax - r.pieces[k].boxMin});
+  if (o.testRectangle) boxes.push_back({-1, r.testRectangleSize});
+  std::stable_sort(boxes.begin(), boxes.end(),
+                   [](const Box& a, const Box& b) { return a.size.y() > b.size.y(); });
+  Shelves best;
+  if (o.sheetWidth > 0) {
+    best = shelve(boxes, o.sheetWidth - 2 * o.margin, o.gap);
+  } else {
+    double widest = 0, row = 0, bestScore = HUGE_VAL;
+    for (const Box& b : boxes) widest = std::max(widest, b.size.x());
+    for (std::size_t k = 0; k < boxes.size(); ++k) {
+      row += boxes[k].size.x() + (k ? o.gap : 0);
+      Shelves s = shelve(boxes, std::max(widest, row), o.gap);
+      const double w = s.width + 2 * o.margin, h = s.height + 2 * o.margin;
+      const double score = std::abs(std::log(h / w / aspect)) + 1e-9 * w * h;
+      if (score < bestScore) bestScore = score, best = std::move(s);
+    }
+  }
+  r.sheetWidth = best.width + 2 * o.margin;
+  r.sheetHeight = best.height + 2 * o.margin;
+  for (std::size_t i = 0; i < boxes.size(); ++i) {
+    const Eigen::Vector2d lowerLeft(o.margin + best.place[i].x(), o.margin + best.height - best.place[i].y());
+    if (boxes[i].piece < 0) {
+      r.hasTestRectangle = true;
+      r.testRectangleMin = lowerLeft;
+    } else {
+      PatternPiece& p = r.pieces[boxes[i].piece];
+      translatePiece(p, lowerLeft - p.boxMin);
+    }
+  }
+}
+
 }  // namespace
 
 PatternPiecesResult buildPatternPieces(const MatrixX2d& U, const MatrixX3i& F,
@@ -353,53 +435,11 @@ PatternPiecesResult buildPatternPieces(const MatrixX2d& U, const MatrixX3i& F,
     r.pieces.push_back(makePiece(Umm, F, facesOf[k], edgeStrain, o, name));
   }
 
-  // Shelf packing of bounding boxes, tallest first; the test rectangle is one more box.
-  struct Box {
-    int piece;  // -1: the test rectangle
-    Eigen::Vector2d size;
-  };
-  std::vector<Box> boxes;
-  for (int k = 0; k < numPieces; ++k) boxes.push_back({k, r.pieces[k].boxMax - r.pieces[k].boxMin});
-  if (o.testRectangle) boxes.push_back({-1, r.testRectangleSize});
-  std::stable_sort(boxes.begin(), boxes.end(),
-                   [](const Box& a, const Box& b) { return a.size.y() > b.size.y(); });
-  double width = o.sheetWidth > 0 ? o.sheetWidth - 2 * o.margin : 0;
-  if (width <= 0) {
-    double total = 0, widest = 0;
-    for (const auto& b : boxes) {
-      total += (b.size.x() + o.gap) * (b.size.y() + o.gap);
-      widest = std::max(widest, b.size.x());
-    }
-    width = std::max(widest, std::sqrt(total));
-  }
-  double x = 0, shelfTop = 0, shelfHeight = 0, usedWidth = 0;
-  // Shelves go downwards from the top; y is fixed up once the height is known.
-  std::vector<Eigen::Vector2d> place(boxes.size());
-  for (std::size_t i = 0; i < boxes.size(); ++i) {
-    const Box& b = boxes[i];
-    if (x > 0 && x + b.size.x() > width + 1e-9) {
-      shelfTop += shelfHeight + o.gap;
-      x = 0;
-      shelfHeight = 0;
-    }
-    place[i] = Eigen::Vector2d(x, shelfTop + b.size.y());  // (left, distance of bottom from top)
-    x += b.size.x() + o.gap;
-    usedWidth = std::max(usedWidth, x - o.gap);
-    shelfHeight = std::max(shelfHeight, b.size.y());
-  }
-  const double usedHeight = shelfTop + shelfHeight;
-  r.sheetWidth = usedWidth + 2 * o.margin;
-  r.sheetHeight = usedHeight + 2 * o.margin;
-  for (std::size_t i = 0; i < boxes.size(); ++i) {
-    const Eigen::Vector2d lowerLeft(o.margin + place[i].x(), o.margin + usedHeight - place[i].y());
-    if (boxes[i].piece < 0) {
-      r.hasTestRectangle = true;
-      r.testRectangleMin = lowerLeft;
-    } else {
-      PatternPiece& p = r.pieces[boxes[i].piece];
-      translatePiece(p, lowerLeft - p.boxMin);
-    }
-  }
+  // Fabric comes off a roll with the grain along its length: where every piece has the same
+  // grain, the sheet is packed long along it (pieces whose grain runs across their own length
+  // can still make it come out the other way; turning them all would only transpose it).
+  const int grain = o.grainAlongLongEdge && o.sheetWidth <= 0 ? commonGrainAxis(r.pieces) : -1;
+  packPieces(r, o, grain == 1 ? 2.0 : grain == 0 ? 0.5 : 1.0);
   return r;
 }
 

@@ -345,6 +345,43 @@ TEST(PatternPieces, FaceGroupsSplitPiecesAndGrainFollowsTheLongAxis) {
   EXPECT_NEAR((r.pieces[0].grainEnd - r.pieces[0].grainStart).norm(), 0.8 * 100, 1e-6);
 }
 
+// Pieces of `count` copies of a w x h mm rectangle (metres in U), side by side in U.
+MatrixX2d rectangles(int count, double w, double h, MatrixX3i& F) {
+  const auto g = test::grid(2, 2, 1.0);
+  MatrixX2d U(count * g.V.rows(), 2);
+  F.resize(count * g.F.rows(), 3);
+  for (int k = 0; k < count; ++k) {
+    MatrixX2d one = g.V.leftCols<2>();
+    one.col(0) = one.col(0) * w / 1000 + Eigen::VectorXd::Constant(one.rows(), k * 2 * w / 1000);
+    one.col(1) *= h / 1000;
+    U.middleRows(k * g.V.rows(), g.V.rows()) = one;
+    F.middleRows(k * g.F.rows(), g.F.rows()) = g.F.array() + static_cast<int>(k * g.V.rows());
+  }
+  return U;
+}
+
+// Every piece with the same grain: the sheet is long along it, as a roll of fabric.
+TEST(PatternPieces, TheSheetIsLongAlongTheGrain) {
+  PatternPiecesOptions o;
+  o.testRectangle = false;
+  o.principalGrain = false;
+  MatrixX3i F;
+  const MatrixX2d tall = rectangles(5, 100, 400, F);
+  o.grainAngle = 90;  // along their length: stacked into a tall sheet
+  PatternPiecesResult r = buildPatternPieces(tall, F, o);
+  EXPECT_GT(r.sheetHeight, r.sheetWidth);
+  o.grainAngle = 0;  // across them: side by side on a wide sheet
+  r = buildPatternPieces(tall, F, o);
+  EXPECT_GT(r.sheetWidth, r.sheetHeight);
+  const MatrixX2d wide = rectangles(5, 400, 100, F);
+  r = buildPatternPieces(wide, F, o);  // along their length, horizontal: a wide sheet
+  EXPECT_GT(r.sheetWidth, r.sheetHeight);
+  o.grainAngle = 90;
+  r = buildPatternPieces(wide, F, o);
+  EXPECT_GT(r.sheetHeight, r.sheetWidth);
+  for (const PatternPiece& p : r.pieces) EXPECT_NEAR(p.grainAngle, 90.0, 1e-9);  // never turned
+}
+
 TEST(PatternPieces, ClockwisePatternsAndBadInputs) {
   const auto g = test::grid(3, 3, 0.1);
   MatrixX2d mirrored = g.V.leftCols<2>();

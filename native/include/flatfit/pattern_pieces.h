@@ -14,7 +14,8 @@
 //   - a name and a label position.
 // Then the pieces are placed on one sheet without overlap: shelf packing of the cut lines'
 // bounding boxes (tallest first, `gap` apart, a `margin` around), with a 100 mm x 50 mm test
-// rectangle for checking the print scale placed like one more piece. Pieces are translated,
+// rectangle for checking the print scale placed like one more piece; where the pieces share a
+// grain direction the sheet is long along it (grainAlongLongEdge). Pieces are translated,
 // never rotated or mirrored, so the grain and the fabric side stay as designed.
 //
 // Pieces: the connected components of (U, F) (faces sharing a vertex), or the distinct values
@@ -65,7 +66,10 @@ struct PatternPiecesOptions {
   std::vector<std::string> names;    // explicit piece names (in piece order), overriding the prefix
   double gap = 10.0;                 // mm between cut lines of neighbouring pieces on the sheet
   double margin = 10.0;              // mm between the sheet's edge and anything on it
-  double sheetWidth = 0.0;           // mm, width to pack into; 0 = about square
+  double sheetWidth = 0.0;           // mm, width to pack into; 0 = chosen (see below)
+  // With sheetWidth 0 and every piece's grain the same way: packed for a sheet about twice as
+  // long along the grain as across (a roll's length); otherwise about square.
+  bool grainAlongLongEdge = true;
   bool testRectangle = true;         // place a 100 x 50 mm test rectangle on the sheet
 };
 
