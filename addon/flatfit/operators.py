@@ -30,17 +30,6 @@ DISTANCE_COLORS = "Fit Error"
 DISTANCE_VALUES = "flatfit_distance"
 
 # Share of the whole run each stage takes (progress bar only), per method.
-_STAGE_SPANS = {  # the part of the bar each stage's own fraction fills (the bar never goes back)
-    "fl": {"fl_mesh": (0.0, 0.9), "layout": (0.9, 1.0)},
-    # Auto's try on the patch's own mesh, then (where it does not reach the limit) Direct.
-    "direct": {"strain_limit": (0.0, 0.3), "principal_strain": (0.3, 0.4), "fl_mesh": (0.0, 0.3),
-               "layout": (0.3, 0.35), "fit": (0.35, 0.6), "relax": (0.6, 0.8),
-               "constrained_fit": (0.8, 1.0)},
-    # The coarse fit (Direct's stages) first, then the refinement levels and the last relaxation.
-    "multiscale": {"cvd": (0.0, 0.05), "fl_mesh": (0.05, 0.15), "layout": (0.15, 0.17),
-                   "fit": (0.17, 0.25), "relax": (0.25, 0.3), "constrained_fit": (0.3, 0.35),
-                   "refine": (0.35, 0.9), "relax_springs": (0.9, 1.0)},
-}
 _MULTISCALE_ABOVE_TRIANGLES = 20000  # method Auto (pipeline.h: FitOptions::multiscaleAboveFaces)
 
 
@@ -254,7 +243,7 @@ class FitJob:
         self.method = self.fit_kwargs.get("method", "direct")
         multiscale = self.method == "multiscale" or (
             self.method == "auto" and len(F) > _MULTISCALE_ABOVE_TRIANGLES)
-        self._spans = "fl" if self.method == "fl" else "multiscale" if multiscale else "direct"
+        self._kind = "fl" if self.method == "fl" else "multiscale" if multiscale else "direct"
         self.echo = echo  # print progress lines (background mode)
         self.stage = "starting"
         self.fraction = 0.0  # within the stage
@@ -263,7 +252,7 @@ class FitJob:
         self.candidates = 1
         self.patch = 0
         self.patches = 1 if names is None else len(names)
-        self._patch_overall = {}
+        self._patch_progress = {}  # patch -> native RunProgress (progress.h)
         self.cancel_requested = False
         self.stale = False  # set when another file was loaded: nothing may be written
         self.result = None
@@ -275,14 +264,11 @@ class FitJob:
         self.stage, self.fraction = stage, float(fraction)
         self.candidate, self.candidates = int(candidate), int(candidates)
         self.patch, self.patches = int(patch), int(patches)
-        spans = _STAGE_SPANS[self._spans]
-        before = self._patch_overall.get(self.patch, 0.0)
-        lo, hi = spans.get(stage, (before, before))
-        if stage == "done":
-            lo = hi = 1.0
-        self._patch_overall[self.patch] = max(
-            before, lo + (hi - lo) * min(max(self.fraction, 0.0), 1.0))
-        self.overall = sum(self._patch_overall.values()) / max(self.patches, 1)
+        run = self._patch_progress.get(self.patch)
+        if run is None:
+            run = self._patch_progress[self.patch] = core.native().RunProgress(self._kind)
+        run.update(stage, self.fraction)
+        self.overall = sum(r.fraction for r in self._patch_progress.values()) / max(self.patches, 1)
         if self.echo:  # at most two lines a second (candidates report in parallel)
             now = time.monotonic()
             if now - self._echoed >= 0.5 or stage == "done":

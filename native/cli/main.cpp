@@ -201,15 +201,21 @@ void writeFit(const FitArgs& a, const Patch& P, const ClosestPointQuery& onP, co
 // starts. (The pipeline serialises the callback.)
 class ProgressPrinter {
  public:
+  explicit ProgressPrinter(const std::string& kind) : run_(kind) {}
   bool operator()(const ProgressInfo& info) {
     const double now = std::chrono::duration<double>(Clock::now() - start_).count();
+    run_.update(info.stage, info.fraction);
     if (!tty_) {
       if (seen_.insert(info.stage).second) std::fprintf(stderr, "flatfit: %s (%.1f s)\n", info.stage.c_str(), now);
       return true;
     }
     if (printed_ >= 0 && now - printed_ < 0.2) return true;
-    std::fprintf(stderr, "\rflatfit: %-26s candidate %d of %d, %.0f %%, %.1f s\033[K", info.stage.c_str(),
-                 info.candidate + 1, info.candidates, 100 * info.fraction, now);
+    std::string line = info.stage;
+    if (info.candidates > 1) line += ", candidate " + std::to_string(info.candidate + 1) + " of " + std::to_string(info.candidates);
+    const double left = run_.secondsLeft(now);
+    char eta[48] = "";
+    if (left >= 0) std::snprintf(eta, sizeof eta, ", about %.0f s left", std::max(1.0, left));
+    std::fprintf(stderr, "\rflatfit: %3.0f %% %s, %.1f s%s\033[K", 100 * run_.fraction(), line.c_str(), now, eta);
     std::fflush(stderr);
     printed_ = now;
     return true;
@@ -225,11 +231,19 @@ class ProgressPrinter {
   const Clock::time_point start_ = Clock::now();
   std::set<std::string> seen_;
   double printed_ = -1;
+  RunProgress run_;
 };
+
+// The RunProgress kind of a fit of P with these options.
+std::string progressKind(const Patch& P, const FitOptions& o) {
+  if (o.method == "fl") return "fl";
+  const bool multiscale = o.method == "multiscale" || (o.method == "auto" && P.numFaces() > o.multiscaleAboveFaces);
+  return multiscale ? "multiscale" : "direct";
+}
 
 int runFit(const FitArgs& a) {
   const Patch P = readPatch(a.input);
-  auto printer = std::make_shared<ProgressPrinter>();
+  auto printer = std::make_shared<ProgressPrinter>(progressKind(P, a.options));
   ProgressCallback progress;
   if (!a.quiet) progress = [printer](const ProgressInfo& info) { return (*printer)(info); };
   // Built once: the fit and the metrics of its output query the same P.

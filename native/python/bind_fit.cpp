@@ -167,6 +167,13 @@ void bind_fit(py::module_& m) {
       "cannot meet its promises; where only the strain limit was missed, its best_effort holds "
       "the closest valid result (the same dict, over the limit).");
 
+  // module_local: the add-on may load a second copy of this module (installed from its zip).
+  py::class_<RunProgress>(m, "RunProgress", py::module_local(),
+                          "One percentage for a whole fit from its stages' fractions (progress.h)")
+      .def(py::init<const std::string&>(), py::arg("kind"))  // "fl", "direct", "multiscale"
+      .def("update", &RunProgress::update, py::arg("stage"), py::arg("fraction"))
+      .def_property_readonly("fraction", &RunProgress::fraction)
+      .def("seconds_left", &RunProgress::secondsLeft, py::arg("elapsed"));
   m.attr("MIN_STRAIN_LIMIT") = kMinStrainLimit;
   m.attr("MAX_STRAIN_LIMIT") = kMaxStrainLimit;
   m.def("strain_limit_range", &strainLimitRange,

@@ -51,3 +51,27 @@ class Progress {
 };
 
 }  // namespace flatfit
+
+namespace flatfit {
+
+// One percentage for a whole fit from its stages' own fractions, for progress bars and time
+// estimates: each stage fills its part of the run ("fl": the FL mesh, then its layout;
+// "direct": method auto's try on P's own mesh, then method direct's stages; "multiscale": the
+// coarse fit, the refinement levels, the last relaxation), and the percentage never goes back
+// (candidates report in parallel, and a stage that is not in the table leaves it where it is).
+class RunProgress {
+ public:
+  // "fl", "direct" (also auto below the multiscale size) or "multiscale".
+  explicit RunProgress(const std::string& kind);
+  // The run's fraction after `stage` reported `fraction` (0..1), never below the last one.
+  double update(const std::string& stage, double fraction);
+  double fraction() const { return done_; }
+  // Seconds left by a straight extrapolation of `elapsed` (negative: too early to tell).
+  double secondsLeft(double elapsed) const;
+
+ private:
+  std::string kind_;
+  double done_ = 0;
+};
+
+}  // namespace flatfit
