@@ -187,14 +187,13 @@ def require_patch(V, F) -> CheckResult:
 
 # --- fitting ----------------------------------------------------------------------------------
 
-def piece_size_warning(named_lengths, scale_length: float):
-    """A warning where a piece, given as (name, longest extent in scene units), would be cut
-    longer than 3 m or shorter than 1 cm at `scale_length` metres per scene unit: most likely
-    the scene's Unit Scale is not the model's unit (a model in centimetres in a default scene
-    comes out 100 times too large). None otherwise."""
+def piece_size_warning(named_metres, scale_length: float):
+    """A warning where a piece, given as (name, longest extent in metres), would be cut longer
+    than 3 m or shorter than 1 cm: most likely the scene's Unit Scale (`scale_length` metres per
+    scene unit) is not the model's unit (a model in centimetres in a default scene comes out 100
+    times too large). None otherwise."""
     lo, hi = native().SMALLEST_PLAUSIBLE_PIECE_METRES, native().LARGEST_PLAUSIBLE_PIECE_METRES
-    for name, length in named_lengths:
-        metres = length * scale_length
+    for name, metres in named_metres:
         if not lo <= metres <= hi:
             return (f'Piece "{name}" is {metres:.4g} m long at Unit Scale {scale_length:g} '
                     "(metres per scene unit): for a model in centimetres set Scene > Units > Unit "

@@ -31,9 +31,7 @@ def unit_from_scene(system: str, scale_length: float) -> tuple[str, float]:
 
 def size_warning(pieces, scale_length: float):
     """core.piece_size_warning for export_pattern's summary (`pieces`, lengths in mm)."""
-    metres_per_unit = scale_length
-    return core.piece_size_warning(
-        [(p["name"], p["longest_extent"] / 1000.0 / metres_per_unit) for p in pieces], scale_length)
+    return core.piece_size_warning([(p["name"], p["longest_extent"] / 1000.0) for p in pieces], scale_length)
 
 
 def pattern_from_corners(V, tri_vertices, tri_uv):

@@ -30,7 +30,6 @@ DISTANCE_COLORS = "Fit Error"
 DISTANCE_VALUES = "flatfit_distance"
 
 # Share of the whole run each stage takes (progress bar only), per method.
-_MULTISCALE_ABOVE_TRIANGLES = 20000  # method Auto (pipeline.h: FitOptions::multiscaleAboveFaces)
 
 
 def _mesh_object_poll(context) -> bool:
@@ -241,9 +240,6 @@ class FitJob:
         self.gap = gap
         self.fit_kwargs = dict(fit_kwargs)
         self.method = self.fit_kwargs.get("method", "direct")
-        multiscale = self.method == "multiscale" or (
-            self.method == "auto" and len(F) > _MULTISCALE_ABOVE_TRIANGLES)
-        self._kind = "fl" if self.method == "fl" else "multiscale" if multiscale else "direct"
         self.echo = echo  # print progress lines (background mode)
         self.stage = "starting"
         self.fraction = 0.0  # within the stage
@@ -265,8 +261,11 @@ class FitJob:
         self.candidate, self.candidates = int(candidate), int(candidates)
         self.patch, self.patches = int(patch), int(patches)
         run = self._patch_progress.get(self.patch)
-        if run is None:
-            run = self._patch_progress[self.patch] = core.native().RunProgress(self._kind)
+        if run is None:  # the bar's stages: method Auto's choice as the native fit makes it
+            native = core.native()
+            kind = "fl" if self.method == "fl" else (
+                "multiscale" if native.runs_multiscale(len(self.F), self.method) else "direct")
+            run = self._patch_progress[self.patch] = native.RunProgress(kind)
         run.update(stage, self.fraction)
         self.overall = sum(r.fraction for r in self._patch_progress.values()) / max(self.patches, 1)
         if self.echo:  # at most two lines a second (candidates report in parallel)
@@ -507,8 +506,8 @@ class FitOperatorBase:
         self.report({'INFO'}, figures)
         units = context.scene.unit_settings
         warning = core.piece_size_warning(
-            [(pf.patch.name or obj.name, float(np.ptp(pf.U, axis=0).max())) for pf in job.result.patches],
-            units.scale_length)
+            [(pf.patch.name or obj.name, float(np.ptp(pf.U, axis=0).max()) * units.scale_length)
+             for pf in job.result.patches], units.scale_length)
         if warning:
             self.report({'WARNING'}, warning)
         return {'FINISHED'}

@@ -10,6 +10,8 @@
 #include <fstream>
 #include <iostream>
 #include <sstream>
+#include <string>
+#include <vector>
 #include <nlohmann/json.hpp>
 
 #include "flatfit/closest_point.h"
@@ -101,6 +103,9 @@ int runMetrics(const std::string& patchPath, const std::string& resultPath) {
   std::cout << metricsJson(m).dump(2) << "\n";
   return 0;
 }
+
+// What --up takes (fit and export): an axis, or "none".
+const std::vector<std::string> kUpChoices = {"x", "y", "z", "none"};
 
 // The pattern with every piece upright for `up` ("x", "y", "z"; "none": as the fit laid it).
 MatrixX2d upright(const MatrixX2d& U, const MatrixX3d& V, const MatrixX3i& F, const std::string& up) {
@@ -237,8 +242,7 @@ class ProgressPrinter {
 // The RunProgress kind of a fit of P with these options.
 std::string progressKind(const Patch& P, const FitOptions& o) {
   if (o.method == "fl") return "fl";
-  const bool multiscale = o.method == "multiscale" || (o.method == "auto" && P.numFaces() > o.multiscaleAboveFaces);
-  return multiscale ? "multiscale" : "direct";
+  return runsMultiscale(P.numFaces(), o) ? "multiscale" : "direct";
 }
 
 int runFit(const FitArgs& a) {
@@ -382,7 +386,7 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   fitCmd->add_option("--up", fa.up, "the model's up axis: the pattern (vt, --svg) has it along +v (none: as laid)")
-      ->check(CLI::IsMember({"x", "y", "z", "none"}))
+      ->check(CLI::IsMember(kUpChoices))
       ->capture_default_str();
   fitCmd->add_option("--fit-tolerance", fa.options.fit.strainTolerance,
                      "strain tolerance of the isometric fitting (Sec. 2.1)")
@@ -436,7 +440,7 @@ int main(int argc, char** argv) {
   exportCmd->add_option("--grain", ea.grain, "grain line: up (along the model's up, the pattern's +v), principal (the piece's long axis) or an angle in degrees from the u axis")
       ->capture_default_str();
   exportCmd->add_option("--up", ea.up, "the model's up axis (v lines of the OBJ): each piece is turned to have it along +v (none: as in the file)")
-      ->check(CLI::IsMember({"x", "y", "z", "none"}))
+      ->check(CLI::IsMember(kUpChoices))
       ->capture_default_str();
   exportCmd->add_flag("--strain-colours", ea.strainColours, "fill the triangles by strain (SVG, PDF)");
   exportCmd->add_flag("--no-test-rectangle", ea.noTestRectangle, "leave out the 10 cm x 5 cm scale check");

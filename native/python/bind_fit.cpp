@@ -167,6 +167,16 @@ void bind_fit(py::module_& m) {
       "cannot meet its promises; where only the strain limit was missed, its best_effort holds "
       "the closest valid result (the same dict, over the limit).");
 
+  m.def(
+      "runs_multiscale",
+      [](int numFaces, const std::string& method) {
+        FitOptions o;
+        o.method = method;
+        return runsMultiscale(numFaces, o);
+      },
+      py::arg("num_faces"), py::arg("method"),
+      "whether fit() with this method (and the default threshold) runs method multiscale on a patch "
+      "of num_faces faces");
   // module_local: the add-on may load a second copy of this module (installed from its zip).
   py::class_<RunProgress>(m, "RunProgress", py::module_local(),
                           "One percentage for a whole fit from its stages' fractions (progress.h)")

@@ -41,10 +41,7 @@ class Solver {
     numDofs_ = 3 * static_cast<int>(interior.size()) + 2 * n;
 
     // Fit weights: vertex areas of M0 over (total area * l^2), l the mean edge length in D.
-    const MatrixX2i& E = P.topology.edges;
-    double meanLength = 0;
-    for (int e = 0; e < E.rows(); ++e) meanLength += (U.row(E(e, 0)) - U.row(E(e, 1))).norm();
-    meanLength /= std::max<Eigen::Index>(1, E.rows());
+    const double meanLength = meanEdgeLength(U, P.topology.edges);
     weight_ = Eigen::VectorXd::Zero(n);
     double total = 0;
     for (int f = 0; f < P.numFaces(); ++f) {

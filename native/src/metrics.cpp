@@ -244,13 +244,17 @@ Eigen::VectorXd patternAreas(const MatrixX2d& U, const MatrixX3i& F) {
   return area;
 }
 
-double Metrics::areaFractionOver(double limit) const {
-  const double total = patternArea.sum();
+double areaFractionOver(const Eigen::VectorXd& strain, const Eigen::VectorXd& area, double limit) {
+  const double total = area.sum();
   if (!(total > 0)) return 1;
   double over = 0;
-  for (Eigen::Index f = 0; f < principalStrain.size(); ++f)
-    if (principalStrain[f] > limit) over += patternArea[f];
+  for (Eigen::Index f = 0; f < strain.size(); ++f)
+    if (strain[f] > limit) over += area[f];
   return over / total;
+}
+
+double Metrics::areaFractionOver(double limit) const {
+  return flatfit::areaFractionOver(principalStrain, patternArea, limit);
 }
 
 Metrics evaluateResult(const Patch& P, const ClosestPointQuery& onP, const MatrixX3d& V,

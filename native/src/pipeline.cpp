@@ -56,6 +56,24 @@ StageReport measure(const char* name, int iterations, double seconds, const Patc
   return measured(name, iterations, seconds, P, error, V, U);
 }
 
+// The constrained fitting's options for the triangle measure (principal barrier at the limit).
+ConstrainedFitOptions principalFitOptions(const FitOptions& options, int threads) {
+  ConstrainedFitOptions co = options.constrainedFit;
+  co.maxStrain = options.maxStrain;
+  co.principal = true;
+  co.threads = threads;
+  return co;
+}
+
+// The principal-strain projection's options: its margin strictly inside the constrained
+// fitting's band, so that the projected pair can start it.
+PrincipalStrainOptions projectionOptions(const FitOptions& options) {
+  PrincipalStrainOptions po = options.principal;
+  po.maxStrain = options.maxStrain;
+  po.margin = std::max(po.margin, 2 * options.constrainedFit.margin);
+  return po;
+}
+
 // The closest points on P a stage measures with: `target` where the caller built it, else one
 // built into `own`.
 const ClosestPointQuery& queryOn(const Patch& P, const ClosestPointQuery* target,
@@ -322,8 +340,7 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
     throw std::invalid_argument("unknown strain measure '" + options.strainMeasure + "' (use 'triangle' or 'edge')");
   FitOptions edges = options;
   edges.strainMeasure = "edge";
-  const bool multiscale = options.method == "multiscale" ||
-                          (options.method == "auto" && P.numFaces() > options.multiscaleAboveFaces);
+  const bool multiscale = runsMultiscale(P.numFaces(), options);
   FitResult tried;
   if (options.method == "auto" && options.strainMeasure == "triangle" && !multiscale) {
     try {
@@ -353,9 +370,7 @@ namespace {
 // The paper's pipeline: every edge within the limit.
 FitResult fitEdges(const Patch& P, const FitOptions& options, const ProgressCallback& callback,
                    const ClosestPointQuery* target) {
-  if (options.method == "multiscale" ||
-      (options.method == "auto" && P.numFaces() > options.multiscaleAboveFaces))
-    return requireFinite(fitMultiscale(P, options, callback, target));
+  if (runsMultiscale(P.numFaces(), options)) return requireFinite(fitMultiscale(P, options, callback, target));
   if (options.method == "auto") {
     FitOptions direct = options;
     direct.method = "direct";
@@ -567,18 +582,13 @@ void keepPrincipalStrain(const Patch& P, const FitOptions& options, const Progre
   const int threads = runThreads(options);
   std::unique_ptr<ClosestPointQuery> own;
   const ClosestPointQuery& onP = queryOn(P, target, own);
-  ConstrainedFitOptions co = options.constrainedFit;
-  co.maxStrain = options.maxStrain;
-  co.principal = true;
-  co.threads = threads;
+  const ConstrainedFitOptions co = principalFitOptions(options, threads);
   const double band = (1 - co.margin) * options.maxStrain;
   MatrixX3d V = r.V;
   MatrixX2d U = r.U;
   if (!(maxPrincipalStrain(V, U, P.F) < band)) {
-    PrincipalStrainOptions po = options.principal;
-    po.maxStrain = options.maxStrain;
-    po.margin = std::max(po.margin, 2 * co.margin);  // strictly inside the fitting's band
-    const PrincipalStrainResult p = projectPrincipalStrain(V, U, P.F, P.topology.isBoundaryVertex, po, progress);
+    const PrincipalStrainResult p =
+        projectPrincipalStrain(V, U, P.F, P.topology.isBoundaryVertex, projectionOptions(options), progress);
     if (p.converged && checkPattern(p.U, P.F).valid()) {
       V = p.V;
       U = p.U;
@@ -679,14 +689,12 @@ FitResult fitOwnMesh(const Patch& P, const FitOptions& options, const ProgressCa
     reached = sl.maxStrain < band && valid;
     r.V = sl.V;
     r.U = sl.U;
-    const Eigen::VectorXd strain = trianglePrincipalStrains(sl.V, sl.U, P.F), area = patternAreas(sl.U, P.F);
-    const double areaOver = (strain.array() > options.maxStrain).select(area, 0.0).sum() / area.sum();
+    const double areaOver =
+        areaFractionOver(trianglePrincipalStrains(sl.V, sl.U, P.F), patternAreas(sl.U, P.F), options.maxStrain);
     if (!reached && valid && options.ownMeshProjectIterations > 0 && areaOver <= options.ownMeshProjectAreaOver) {
       // A few triangles past the limit: the projection's Newton steps finish what the
       // local/global iteration converges to slowly.
-      PrincipalStrainOptions po = options.principal;
-      po.maxStrain = options.maxStrain;
-      po.margin = std::max(po.margin, 2 * options.constrainedFit.margin);
+      PrincipalStrainOptions po = projectionOptions(options);
       po.maxIterations = options.ownMeshProjectIterations;
       t0 = Clock::now();
       const PrincipalStrainResult p = projectPrincipalStrain(sl.V, sl.U, P.F, P.topology.isBoundaryVertex, po, progress);
@@ -696,17 +704,15 @@ FitResult fitOwnMesh(const Patch& P, const FitOptions& options, const ProgressCa
       r.V = p.V;
       r.U = p.U;
     }
-    if (reached) {
-      ConstrainedFitOptions co = options.constrainedFit;
-      co.maxStrain = options.maxStrain;
-      co.principal = true;
-      co.threads = threads;
-      polishWithinPrincipal(P, onP, co, progress, r);
-    }
+    if (reached) polishWithinPrincipal(P, onP, principalFitOptions(options, threads), progress, r);
   }
   r.ownMeshTry = reached ? "reached" : "not reached";
   r.seconds = secondsSince(start);
   return r;
+}
+
+bool runsMultiscale(int numFaces, const FitOptions& options) {
+  return options.method == "multiscale" || (options.method == "auto" && numFaces > options.multiscaleAboveFaces);
 }
 
 int runThreads(const FitOptions& options) {

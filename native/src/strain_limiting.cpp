@@ -117,9 +117,13 @@ class LocalGlobal {
       const double det = W.determinant();
       Eigen::Matrix2d adj;
       adj << W(1, 1), -W(0, 1), -W(1, 0), W(0, 0);
+      // K = X W^-1; where D's triangle is (nearly) degenerate, only K's rotation is meaningful:
+      // X adj(W), scaled so that its singular values have an RMS of 1.
       Eigen::Matrix2d K = X * adj;
-      const double scale = std::abs(det) > 1e-12 * W.squaredNorm() ? det : K.norm() / std::sqrt(2.0);
-      K /= scale > 0 || scale < 0 ? scale : 1;
+      if (std::abs(det) > 1e-12 * W.squaredNorm())
+        K /= det;
+      else if (K.norm() > 0)
+        K /= K.norm() / std::sqrt(2.0);
       const SignedSvd2 svd = signedSvd(K);
       faceStrain_[f] = std::max(std::abs(svd.s1 - 1), svd.s2 > 0 ? std::abs(svd.s2 - 1) : 1 - svd.s2);
       worst = std::max(worst, faceStrain_[f]);
@@ -246,10 +250,7 @@ StrainLimitResult fitStrainLimited(const Patch& P, const ClosestPointQuery& onP,
                                    const StrainLimitOptions& options, const Progress& progress) {
   if (U0.rows() != P.V.rows()) throw std::invalid_argument("fitStrainLimited: U0 must have one row per vertex of P");
   LocalGlobal lg(P, onP, V0, U0, options);
-  double meanEdge = 0;
-  const MatrixX2i& edges = P.topology.edges;
-  for (Eigen::Index e = 0; e < edges.rows(); ++e) meanEdge += (P.V.row(edges(e, 0)) - P.V.row(edges(e, 1))).norm();
-  meanEdge /= static_cast<double>(std::max<Eigen::Index>(1, edges.rows()));
+  const double meanEdge = meanEdgeLength(P.V, P.topology.edges);
   const double accept = (1 - options.margin) * options.maxStrain;
 
   StrainLimitResult r;

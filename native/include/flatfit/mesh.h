@@ -12,6 +12,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -100,6 +101,13 @@ Patch makePatch(const MatrixX3d& V, const MatrixX3i& F);  // throws MeshError
 double boundingBoxDiagonal(const MatrixX3d& V);
 double surfaceArea(const MatrixX3d& V, const MatrixX3i& F);
 double boundaryLength(const MatrixX3d& V, const std::vector<int>& loop);
+// Mean length of `edges` (rows of vertex pairs) with positions X (3D or a pattern); 0 for none.
+template <class Positions>
+double meanEdgeLength(const Positions& X, const MatrixX2i& edges) {
+  double sum = 0;
+  for (Eigen::Index e = 0; e < edges.rows(); ++e) sum += (X.row(edges(e, 0)) - X.row(edges(e, 1))).norm();
+  return sum / static_cast<double>(std::max<Eigen::Index>(1, edges.rows()));
+}
 // Signed area of triangle f of the pattern U (> 0 counter-clockwise).
 double patternSignedArea(const MatrixX2d& U, const MatrixX3i& F, int f);
 // (x1 - x0) x (x2 - x0) of triangle f of V: its normal times twice its area.

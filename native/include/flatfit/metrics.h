@@ -40,6 +40,10 @@ Eigen::VectorXd patternAreas(const MatrixX2d& U, const MatrixX3i& F);
 Eigen::VectorXd vertexMaxStrain(const Eigen::VectorXd& strains, const MatrixX2i& edges, int numVertices);
 Eigen::VectorXd vertexMaxStrain(const Eigen::VectorXd& strains, const MatrixX3i& faces, int numVertices);
 
+// Fraction of the total of `area` (#F) over the faces whose `strain` (#F) exceeds `limit`; 1 where
+// the total area is not positive.
+double areaFractionOver(const Eigen::VectorXd& strain, const Eigen::VectorXd& area, double limit);
+
 // Mixed Voronoi area of each vertex (Meyer et al. 2002, obtuse triangles split 1/2, 1/4, 1/4).
 Eigen::VectorXd mixedVoronoiAreas(const MatrixX3d& V, const MatrixX3i& F);
 

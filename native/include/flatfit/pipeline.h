@@ -201,6 +201,10 @@ void tightenFit(const Patch& P, const ClosestPointQuery& onP, const FitOptions& 
 FitResult fitOwnMesh(const Patch& P, const FitOptions& options = {}, const ProgressCallback& progress = {},
                      const ClosestPointQuery* target = nullptr);
 
+// Whether fit() runs method multiscale on a patch of `numFaces` faces: asked for, or method auto
+// above FitOptions::multiscaleAboveFaces.
+bool runsMultiscale(int numFaces, const FitOptions& options);
+
 // The threads a fit with these options runs on: options.threads, or all cores where it is 0.
 int runThreads(const FitOptions& options);
 
