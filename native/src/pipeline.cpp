@@ -665,11 +665,52 @@ void tightenFit(const Patch& P, const ClosestPointQuery& onP, const FitOptions& 
   r.U = c.U;
 }
 
+namespace {
+
+// The try on P's own mesh from the pattern U0 of P (M = P): the strain-limited local/global fit,
+// the projection where a few triangles are left past the limit, and where every triangle is then
+// strictly within the constrained fitting's band with a valid pattern, that fitting. Appends its
+// stages to r and leaves its last state in r.V, r.U; returns whether it reached the limit.
+bool fitOwnMeshFrom(const Patch& P, const ClosestPointQuery& onP, const MatrixX2d& U0, const FitOptions& options,
+                    const Progress& progress, FitResult& r) {
+  const int threads = runThreads(options);
+  StrainLimitOptions so = options.strainLimit;
+  so.maxStrain = options.maxStrain;
+  so.threads = threads;
+  auto t0 = Clock::now();
+  const StrainLimitResult sl = fitStrainLimited(P, onP, P.V, U0, so, progress);
+  r.stages.push_back(measure("strain_limit", sl.iterations, secondsSince(t0), P, onP, sl.V, sl.U, threads));
+  r.stages.back().maxStrain = sl.maxStrain;
+  const double band = (1 - options.constrainedFit.margin) * options.maxStrain;
+  const bool valid = checkPattern(sl.U, P.F).valid();
+  bool reached = sl.maxStrain < band && valid;
+  r.V = sl.V;
+  r.U = sl.U;
+  const double areaOver =
+      areaFractionOver(trianglePrincipalStrains(sl.V, sl.U, P.F), patternAreas(sl.U, P.F), options.maxStrain);
+  if (!reached && valid && options.ownMeshProjectIterations > 0 && areaOver <= options.ownMeshProjectAreaOver) {
+    // A few triangles past the limit: the projection's Newton steps finish what the
+    // local/global iteration converges to slowly.
+    PrincipalStrainOptions po = projectionOptions(options);
+    po.maxIterations = options.ownMeshProjectIterations;
+    t0 = Clock::now();
+    const PrincipalStrainResult p = projectPrincipalStrain(sl.V, sl.U, P.F, P.topology.isBoundaryVertex, po, progress);
+    r.stages.push_back(measure("principal_strain", p.iterations, secondsSince(t0), P, onP, p.V, p.U, threads));
+    r.stages.back().maxStrain = p.maxStrain;
+    reached = p.converged && p.maxStrain < band && checkPattern(p.U, P.F).valid();
+    r.V = p.V;
+    r.U = p.U;
+  }
+  if (reached) polishWithinPrincipal(P, onP, principalFitOptions(options, threads), progress, r);
+  return reached;
+}
+
+}  // namespace
+
 FitResult fitOwnMesh(const Patch& P, const FitOptions& options, const ProgressCallback& callback,
                      const ClosestPointQuery* target) {
   const auto start = Clock::now();
   const Progress progress(callback);
-  const int threads = runThreads(options);
   std::unique_ptr<ClosestPointQuery> own;
   const ClosestPointQuery& onP = queryOn(P, target, own);
   bool reached = false;
@@ -680,35 +721,21 @@ FitResult fitOwnMesh(const Patch& P, const FitOptions& options, const ProgressCa
   const LayoutResult layout = layoutPattern(P.V, P.F, options.layout, progress);
   r.stages.push_back(measured("layout", layout.iterations, secondsSince(t0), P, 0, P.V, layout.U));
   r.stages.back().maxStrain = maxPrincipalStrain(P.V, layout.U, P.F);
-  if (layout.flippedTriangles == 0) {
-    StrainLimitOptions so = options.strainLimit;
-    so.maxStrain = options.maxStrain;
-    so.threads = threads;
-    t0 = Clock::now();
-    const StrainLimitResult sl = fitStrainLimited(P, onP, P.V, layout.U, so, progress);
-    r.stages.push_back(measure("strain_limit", sl.iterations, secondsSince(t0), P, onP, sl.V, sl.U, threads));
-    r.stages.back().maxStrain = sl.maxStrain;
-    const double band = (1 - options.constrainedFit.margin) * options.maxStrain;
-    const bool valid = checkPattern(sl.U, P.F).valid();
-    reached = sl.maxStrain < band && valid;
-    r.V = sl.V;
-    r.U = sl.U;
-    const double areaOver =
-        areaFractionOver(trianglePrincipalStrains(sl.V, sl.U, P.F), patternAreas(sl.U, P.F), options.maxStrain);
-    if (!reached && valid && options.ownMeshProjectIterations > 0 && areaOver <= options.ownMeshProjectAreaOver) {
-      // A few triangles past the limit: the projection's Newton steps finish what the
-      // local/global iteration converges to slowly.
-      PrincipalStrainOptions po = projectionOptions(options);
-      po.maxIterations = options.ownMeshProjectIterations;
-      t0 = Clock::now();
-      const PrincipalStrainResult p = projectPrincipalStrain(sl.V, sl.U, P.F, P.topology.isBoundaryVertex, po, progress);
-      r.stages.push_back(measure("principal_strain", p.iterations, secondsSince(t0), P, onP, p.V, p.U, threads));
-      r.stages.back().maxStrain = p.maxStrain;
-      reached = p.converged && p.maxStrain < band && checkPattern(p.U, P.F).valid();
-      r.V = p.V;
-      r.U = p.U;
+  if (layout.flippedTriangles == 0) reached = fitOwnMeshFrom(P, onP, layout.U, options, progress, r);
+  if (!reached) {
+    // P's layout turns triangles over, or its local/global fit does (or lets the pattern
+    // overlap itself): the FL mesh's layout, a valid pattern of P's faces with every angle sum
+    // kept, is the second start.
+    FitOptions fl = options;
+    fl.method = "fl";
+    fl.strainMeasure = "edge";
+    try {
+      const FitResult flat = fitEdges(P, fl, callback, &onP);
+      r.stages.insert(r.stages.end(), flat.stages.begin(), flat.stages.end());
+      if (checkPattern(flat.U, P.F).valid()) reached = fitOwnMeshFrom(P, onP, flat.U, options, progress, r);
+    } catch (const FitError&) {
+      // No valid FL mesh: method direct has no FL start either, and fit() goes on to it.
     }
-    if (reached) polishWithinPrincipal(P, onP, principalFitOptions(options, threads), progress, r);
   }
   r.ownMeshTry = reached ? "reached" : "not reached";
   r.seconds = secondsSince(start);

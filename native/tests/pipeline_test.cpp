@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 
@@ -71,6 +72,26 @@ TEST(Pipeline, AutoFitsAPanelWithinReachOnItsOwnMesh) {
   EXPECT_LT(errorOverDiagonal(P, r), 1e-3 * errorOverDiagonal(P, fit(P, fl)));  // measured 7e-6
 }
 
+// Where the try from P's layout stops past the limit, the FL mesh's layout is the second start:
+// the spot side at 1 % is reached from there, on P's own mesh, closer to P than method direct.
+TEST(Pipeline, AutoTriesTheFlMeshsLayoutSecond) {
+  const Patch P = test::loadSample("animal_spot_side.obj");
+  FitOptions o;
+  o.maxStrain = 0.01;
+  const FitResult r = fit(P, o);
+  EXPECT_EQ(r.ownMeshTry, "reached");
+  const std::vector<std::string> names = stageNames(r);
+  ASSERT_GE(names.size(), 5u);
+  EXPECT_EQ(names[1], "strain_limit");
+  EXPECT_EQ(names[2], "fl_mesh");
+  EXPECT_EQ(names.back(), "constrained_fit_principal");
+  EXPECT_EQ(r.F, P.F);
+  expectPromisesKept(P, r, o.maxStrain);
+  o.method = "direct";
+  o.perturbations = 2;
+  EXPECT_LT(errorOverDiagonal(P, r), errorOverDiagonal(P, fit(P, o)));
+}
+
 // Where the limit is out of reach of P's own mesh, auto is method direct, bitwise, after
 // reporting the try (the local/global fit, and the projection where it ran).
 TEST(Pipeline, AutoIsTheDirectMethodWhereTheLimitIsOutOfReach) {
@@ -86,10 +107,14 @@ TEST(Pipeline, AutoIsTheDirectMethodWhereTheLimitIsOutOfReach) {
   EXPECT_EQ(direct.ownMeshTry, "");
   const std::vector<std::string> names = stageNames(r);
   ASSERT_GE(names.size(), direct.stages.size() + 2);
+  // Two starts: P's layout, then the FL mesh's (each: its layout, the local/global fit and at
+  // most a projection).
   const size_t tried = names.size() - direct.stages.size();
-  EXPECT_LE(tried, 3u);
+  EXPECT_LE(tried, 7u);
   EXPECT_EQ(names[0], "layout");
   EXPECT_EQ(names[1], "strain_limit");
+  EXPECT_NE(std::find(names.begin(), names.begin() + static_cast<std::ptrdiff_t>(tried), "fl_mesh"),
+            names.begin() + static_cast<std::ptrdiff_t>(tried));
   for (size_t k = 0; k < direct.stages.size(); ++k) EXPECT_EQ(names[tried + k], direct.stages[k].name);
 }
 

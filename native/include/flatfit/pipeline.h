@@ -15,7 +15,8 @@
 //                  fitting (constrained_fit.h), kept where it lowers E with a valid pattern.
 // method "auto":   "multiscale" above FitOptions::multiscaleAboveFaces; below, with the triangle
 //                  measure, first the strain-limited local/global fit on P's own mesh
-//                  (strain_limiting.h) from P's layout, polished by the strain-constrained fitting
+//                  (strain_limiting.h) from P's layout, and where that does not reach the limit
+//                  from the FL mesh's layout, polished by the strain-constrained fitting
 //                  (principal). Where it cannot bring every triangle within the limit, "direct"
 //                  runs as if asked for, its stages reported after the try's "layout" and
 //                  "strain_limit".
@@ -83,8 +84,9 @@ struct FitOptions {
   std::string strainMeasure = "triangle";
   PrincipalStrainOptions principal;  // the projection; its maxStrain is set from `maxStrain`
   // Method "auto" (up to multiscaleAboveFaces, triangle measure) first fits on P's own mesh: P's
-  // layout, the strain-limited local/global fit from P (strain_limiting.h; its maxStrain is set
-  // from `maxStrain`), then the constrained fitting. Where the local/global fit does not bring
+  // layout (and where that does not reach the limit, the FL mesh's), the strain-limited
+  // local/global fit from P (strain_limiting.h; its maxStrain is set from `maxStrain`), then the
+  // constrained fitting. Where the local/global fit does not bring
   // every triangle within the limit, the paper's pipeline (method direct) runs as before.
   StrainLimitOptions strainLimit;
   // ... and where that ends with triangles past the limit, this many steps at most of the
@@ -204,7 +206,9 @@ void tightenFit(const Patch& P, const ClosestPointQuery& onP, const FitOptions& 
 // (strain_limiting.h; FitOptions::strainLimit), where that ends with triangles past the limit
 // the principal-strain projection (ownMeshProjectIterations steps at most), and where every
 // triangle is then strictly within the constrained fitting's band with a valid pattern, the
-// constrained fitting (principal barrier). ownMeshTry says "reached" (V, U: the result, checked)
+// constrained fitting (principal barrier). Where that start does not reach the limit (or P's
+// layout turns a triangle over), the same from the FL mesh's layout (method fl's pattern, a
+// valid pattern of P's faces). ownMeshTry says "reached" (V, U: the result, checked)
 // or "not reached" (only the stages are meaningful). Never throws FitError.
 FitResult fitOwnMesh(const Patch& P, const FitOptions& options = {}, const ProgressCallback& progress = {},
                      const ClosestPointQuery* target = nullptr);
