@@ -181,6 +181,47 @@ def test_corners_split_at_uv_seams_and_validators():
         ec.unit_from_scene('METRIC', 0.0)
 
 
+def test_shared_seams_get_notches_and_labels(tmp_path):
+    """A 0.4 m x 0.3 m sheet cut down its middle by a UV seam: two pieces sharing a 300 mm
+    seam. The DXF read back: one closed cut line per piece, a notch LINE on NOTCHES at 0, 100,
+    200, 300 mm on each side, the label A on LABELS on both; the SVG has the two groups."""
+    ec = export_core()
+    V, quads = helpers.grid(4, 3, 1.0)
+    V[:, 0] *= 0.4
+    V[:, 1] *= 0.3
+    tris = np.array(helpers.triangles_of(quads))
+    uv = V[tris][:, :, :2].copy()
+    right = V[tris][:, :, 0].mean(axis=1) > 0.2
+    uv[right, :, 0] += 0.1  # the right half's pattern apart from the left's: a UV seam at x = 0.2
+    U, F, Vp = ec.pattern_from_corners(V, tris, uv)
+    base = str(tmp_path / "sheet")
+    result = ec.export_pattern(U, F, Vp, svg=base + ".svg", dxf=base + ".dxf", names=["Left", "Right"])
+    assert [s["label"] for s in result["seams"]] == ["A"]
+    seam = result["seams"][0]
+    assert seam["length"] == pytest.approx(300.0)
+    assert seam["notch_arc"] == pytest.approx([0.0, 100.0, 200.0, 300.0])
+    assert sorted(side["piece"] for side in seam["sides"]) == ["Left", "Right"]
+    for side in seam["sides"]:
+        assert side["pattern_length"] == pytest.approx(300.0)
+        arc = np.linalg.norm(np.array(side["notches"]) - side["notches"][0], axis=1)
+        assert arc == pytest.approx([0.0, 100.0, 200.0, 300.0])
+    doc = ezdxf.readfile(base + ".dxf")
+    msp = doc.modelspace()
+    assert {"NOTCHES", "LABELS"} <= {layer.dxf.name for layer in doc.layers}
+    for piece in ("Left", "Right"):
+        cut = [e for e in msp.query(f'POLYLINE[layer=="{piece}"]') if e.is_closed and e.dxf.color == 7]
+        assert len(cut) == 1
+    assert len(msp.query('LINE[layer=="NOTCHES"]')) == 8
+    assert [e.dxf.text for e in msp.query('TEXT[layer=="LABELS"]')] == ["A", "A"]
+    root = svg_root(base + ".svg")
+    groups = {g.get("id"): g for g in root.iter(SVG_NS + "g")}
+    assert len(list(groups["notches"])) == 8 and len(list(groups["labels"])) == 2
+    ends = ec.export_pattern(U, F, Vp, svg=base + "_ends.svg", notch_spacing=0)
+    assert ends["seams"][0]["notch_arc"] == pytest.approx([0.0, 300.0])
+    assert ec.export_pattern(U, F, Vp, svg=base + "_none.svg", seam_marks=False)["seams"] == []
+    assert ec.export_pattern(U, F, svg=base + "_no_v.svg")["seams"] == []  # no 3D: nothing shared
+
+
 # --- the operator -----------------------------------------------------------------------------
 
 def pattern_object(name="Panel", size=(0.4, 0.25)):

@@ -76,6 +76,10 @@ class MESH_OT_flatfit_export_pattern(bpy.types.Operator, ExportHelper):
                ('LETTER', "Letter Tiles", "Tiles of US Letter paper with overlap and alignment marks")])
     overlap_mm: FloatProperty(name="Tile Overlap (mm)", default=10.0, min=0.0, max=50.0,
                               description="Paper shared by neighbouring PDF tiles")
+    notch_spacing: FloatProperty(
+        name="Notch Spacing", subtype='DISTANCE', unit='LENGTH', min=0.0, soft_max=0.5, default=0.1,
+        description="Pieces that share a seam get matching notches at its ends and every this much "
+                    "of its length, and a letter on both sides (0: notches at the ends only; unset: 10 cm)")
 
     @classmethod
     def poll(cls, context):
@@ -102,6 +106,10 @@ class MESH_OT_flatfit_export_pattern(bpy.types.Operator, ExportHelper):
                 allowance_mm = self.seam_allowance * unit_scale * 1000.0
             else:
                 allowance_mm = export_core.DEFAULT_SEAM_ALLOWANCE_MM
+            if self.properties.is_property_set("notch_spacing"):
+                notch_mm = self.notch_spacing * unit_scale * 1000.0
+            else:
+                notch_mm = export_core.DEFAULT_NOTCH_SPACING_MM
             V, _, _ = mesh_io.read_object_triangles(obj)
             tri_vertices, tri_uv = read_corner_uvs(me, self.uv_map)
             U, F, Vp = export_core.pattern_from_corners(V, tri_vertices, tri_uv)
@@ -117,13 +125,16 @@ class MESH_OT_flatfit_export_pattern(bpy.types.Operator, ExportHelper):
                 name_prefix=obj.name, strain_colours=self.strain_colours,
                 strain_colour_max=self.strain_colour_max / 100.0,
                 test_rectangle=self.test_rectangle, tile=self.tile.lower(), overlap=self.overlap_mm,
-                note=export_core.woven_note(*[float(x) for x in woven]) if woven is not None else "")
+                note=export_core.woven_note(*[float(x) for x in woven]) if woven is not None else "",
+                notch_spacing=notch_mm)
         except (ValueError, RuntimeError, core.NativeModuleMissing) as err:
             self.report({'ERROR'}, f"Export Pattern: {err}")
             return {'CANCELLED'}
         names = ", ".join(p["name"] for p in result["pieces"])
         files = ", ".join(os.path.basename(p) for p in result["written"])
-        self.report({'INFO'}, f"Exported {len(result['pieces'])} piece(s) ({names}) at 1:1 in {unit}: {files}")
+        seams = result.get("seams", [])
+        sewn = f", {len(seams)} seam(s) notched and labelled" if seams else ""
+        self.report({'INFO'}, f"Exported {len(result['pieces'])} piece(s) ({names}) at 1:1 in {unit}{sewn}: {files}")
         warning = export_core.size_warning(result["pieces"], unit_scale)
         if warning:
             self.report({'WARNING'}, warning)

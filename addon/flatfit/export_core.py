@@ -17,6 +17,7 @@ import numpy as np
 from . import core
 
 DEFAULT_SEAM_ALLOWANCE_MM = 10.0
+DEFAULT_NOTCH_SPACING_MM = 100.0  # notches every 10 cm along shared seams
 
 
 def unit_from_scene(system: str, scale_length: float) -> tuple[str, float]:
@@ -78,7 +79,11 @@ def export_pattern(U, F, V=None, svg=None, dxf=None, pdf=None, *, unit="mm", uni
     of the files ("mm" or "in"). grain: "principal" or an angle in degrees from the u axis (90,
     the default: along +v, the model's up for a pattern the add-on laid upright).
     tile: "none", "a4" or "letter" (PDF). `more` may also hold note, a line written under every
-    piece's name (woven_note). Returns the native summary dict (pieces with seam_length in mm,
+    piece's name (woven_note), notch_spacing (mm, 0: at seam ends only) and seam_marks (False:
+    none). Where pieces share seams (pattern vertices at the same point of V, as a UV seam
+    writes them), each seam gets a letter on both sides and notches at its ends and every
+    notch_spacing of its 3D length (default 100 mm). Returns the native summary dict (pieces
+    with seam_length in mm, seams with label, 3D length and each side's pattern_length in mm,
     sheet_width/height in mm, written paths, pdf_pages)."""
     U = np.asarray(U)
     if U.ndim != 2 or U.shape[1] != 2:

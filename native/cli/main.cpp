@@ -312,14 +312,15 @@ int runFit(const FitArgs& a) {
 
 struct ExportArgs {
   std::string input, svg, dxf, pdf, unit = "mm", grain = "up", up = "y", tile = "none", name, note;
-  double unitScale = 1.0, seamAllowance = -1, overlap = -1, gap = -1, sheetWidth = 0;
+  double unitScale = 1.0, seamAllowance = -1, overlap = -1, gap = -1, sheetWidth = 0, notchSpacing = -1;
   bool strainColours = false, noTestRectangle = false, noSeamLine = false;
 };
 
 int runExport(const ExportArgs& a) {
   if (a.svg.empty() && a.dxf.empty() && a.pdf.empty())
     throw std::invalid_argument("nothing to write: give --svg, --dxf and/or --pdf");
-  const MeshData result = readMesh(a.input);
+  // Pieces written together share their seams' vertices with a vt per side: one vertex per side.
+  const MeshData result = splitAtTexcoordSeams(readMesh(a.input));
   if (!result.hasTexcoords())
     throw std::runtime_error("'" + a.input +
                              "' has no pattern: a result needs one 'vt u v' line per 'v' line and "
@@ -331,6 +332,7 @@ int runExport(const ExportArgs& a) {
   if (a.seamAllowance >= 0) o.pieces.seamAllowance = a.seamAllowance * mmPerUnit;
   if (a.overlap >= 0) o.overlap = a.overlap * mmPerUnit;
   if (a.gap >= 0) o.pieces.gap = a.gap * mmPerUnit;
+  if (a.notchSpacing >= 0) o.pieces.notchSpacing = a.notchSpacing * mmPerUnit;
   o.pieces.sheetWidth = a.sheetWidth * mmPerUnit;
   if (a.grain != "principal") {
     o.pieces.principalGrain = false;
@@ -358,6 +360,11 @@ int runExport(const ExportArgs& a) {
   for (const auto& p : r.layout.pieces)
     std::printf("  %-16s seam line %.2f %s, area %.6g %s^2, grain %.1f deg\n", p.name.c_str(),
                 p.seamLength / u, a.unit.c_str(), p.area / (u * u), a.unit.c_str(), p.grainAngle);
+  for (const Seam& seam : r.layout.seams)
+    std::printf("  seam %-4s %.2f %s in 3D; %s %.2f, %s %.2f; %d notches a side\n", seam.label.c_str(),
+                seam.length / u, a.unit.c_str(), r.layout.pieces[seam.sides[0].piece].name.c_str(),
+                seam.sides[0].patternLength / u, r.layout.pieces[seam.sides[1].piece].name.c_str(),
+                seam.sides[1].patternLength / u, static_cast<int>(seam.notchArc.size()));
   for (const auto& path : r.written) std::printf("  wrote %s\n", path.c_str());
   if (r.pdfPages > 0) std::printf("  pdf: %d page(s) of %.1f x %.1f pt\n", r.pdfPages, r.pageWidth, r.pageHeight);
   return 0;
@@ -486,6 +493,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   exportCmd->add_option("--overlap", ea.overlap, "overlap of PDF tiles, in --unit (default 10 mm)")->check(CLI::NonNegativeNumber);
   exportCmd->add_option("--gap", ea.gap, "space between pieces on the sheet, in --unit (default 10 mm)")->check(CLI::NonNegativeNumber);
+  exportCmd->add_option("--notch-spacing", ea.notchSpacing,
+                        "pieces sharing a seam (the same 3D points): notches at its ends and every this much of "
+                        "its 3D length, in --unit (default 100 mm; 0: ends only)")
+      ->check(CLI::NonNegativeNumber);
   exportCmd->add_option("--sheet-width", ea.sheetWidth, "width to place the pieces in, in --unit (0: about square)")
       ->check(CLI::NonNegativeNumber);
   exportCmd->add_option("--note", ea.note,

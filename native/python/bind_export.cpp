@@ -33,7 +33,9 @@ ExportOptions exportOptionsFrom(const py::dict& d) {
                                               "text_height", "note",
                                               "tile",
                                               "overlap",
-                                              "paper_margin"};
+                                              "paper_margin",
+                                              "seam_marks",
+                                              "notch_spacing"};
   for (const auto& kv : d) {
     const auto key = kv.first.cast<std::string>();
     if (!known.count(key)) throw py::value_error("unknown export option '" + key + "'");
@@ -66,6 +68,8 @@ ExportOptions exportOptionsFrom(const py::dict& d) {
   if (d.contains("margin")) p.margin = d["margin"].cast<double>();
   if (d.contains("sheet_width")) p.sheetWidth = d["sheet_width"].cast<double>();
   if (d.contains("test_rectangle")) p.testRectangle = d["test_rectangle"].cast<bool>();
+  if (d.contains("seam_marks")) p.seamMarks = d["seam_marks"].cast<bool>();
+  if (d.contains("notch_spacing")) p.notchSpacing = d["notch_spacing"].cast<double>();
   if (d.contains("strain_colours")) o.strainColours = d["strain_colours"].cast<bool>();
   if (d.contains("strain_colour_max")) o.strainColourMax = d["strain_colour_max"].cast<double>();
   if (d.contains("seam_line")) o.seamLine = d["seam_line"].cast<bool>();
@@ -114,8 +118,28 @@ void bind_export(py::module_& m) {
           d["seam_loops"] = static_cast<int>(p.seamLine.size());
           pieces.append(d);
         }
+        py::list seams;
+        for (const Seam& seam : r.layout.seams) {
+          py::dict d;
+          d["label"] = seam.label;
+          d["length"] = seam.length;
+          d["notch_arc"] = seam.notchArc;
+          py::list sides;
+          for (const SeamSide& side : seam.sides) {
+            py::dict e;
+            e["piece"] = r.layout.pieces[side.piece].name;
+            e["pattern_length"] = side.patternLength;
+            py::list notches;
+            for (const Eigen::Vector2d& n : side.notches) notches.append(py::make_tuple(n.x(), n.y()));
+            e["notches"] = notches;
+            sides.append(e);
+          }
+          d["sides"] = sides;
+          seams.append(d);
+        }
         py::dict out;
         out["pieces"] = pieces;
+        out["seams"] = seams;
         out["sheet_width"] = r.layout.sheetWidth;
         out["sheet_height"] = r.layout.sheetHeight;
         out["seam_allowance"] = r.layout.seamAllowance;
@@ -133,7 +157,9 @@ void bind_export(py::module_& m) {
       "('mm' or 'in'), unit_scale (metres per pattern unit), seam_allowance, join ('round' or "
       "'miter'), grain ('principal' or degrees), names, name_prefix, gap, margin, sheet_width, "
       "test_rectangle, strain_colours, strain_colour_max, seam_line, text_height, tile ('none', "
-      "'a4', 'letter'), overlap, paper_margin. Returns pieces (name, seam_length mm, area mm^2, "
-      "grain_angle, ...), sheet_width/height (mm), written, pdf_pages, page_width/height (pt). "
+      "'a4', 'letter'), overlap, paper_margin, seam_marks, notch_spacing. Returns pieces (name, "
+      "seam_length mm, area mm^2, grain_angle, ...), seams where pieces share 3D points of V "
+      "(label, length mm in 3D, notch_arc, sides: piece, pattern_length mm, notches on the sheet), "
+      "sheet_width/height (mm), written, pdf_pages, page_width/height (pt). "
       "Raises ValueError for bad input, RuntimeError when a file cannot be written.");
 }

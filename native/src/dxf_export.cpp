@@ -70,6 +70,7 @@ void exportDxf(const PatternPiecesResult& layout, const std::string& path, const
   std::vector<std::string> layers = {"0"};
   for (const auto& p : layout.pieces) layers.push_back(safeName(p.name));
   if (layout.hasTestRectangle) layers.push_back("TEST_RECTANGLE");
+  if (!layout.seams.empty()) layers.insert(layers.end(), {"NOTCHES", "LABELS"});
   w.tableLayers(static_cast<int>(layers.size()));
   for (const auto& name : layers)
     d.dxf.writeLayer(w, DL_LayerData(name, 0), DL_Attributes("", kCutColour, 0, "CONTINUOUS", 1.0));
@@ -106,6 +107,16 @@ void exportDxf(const PatternPiecesResult& layout, const std::string& path, const
     d.text(p.labelPosition, o.textHeight, p.name, cut);
     if (!o.note.empty()) d.text(notePosition(p, o), 0.6 * o.textHeight, o.note, cut);
   }
+  const DL_Attributes notch("NOTCHES", kCutColour, 0, "CONTINUOUS", 1.0);
+  const DL_Attributes label("LABELS", kCutColour, 0, "CONTINUOUS", 1.0);
+  for (const Seam& seam : layout.seams)
+    for (const SeamSide& side : seam.sides) {
+      for (std::size_t k = 0; k < side.notches.size(); ++k) {
+        const MatrixX2d t = notchTick(side.notches[k], side.outward[k], layout.seamAllowance) * d.perMm;
+        d.dxf.writeLine(w, DL_LineData(t(0, 0), t(0, 1), 0, t(1, 0), t(1, 1), 0), notch);
+      }
+      d.text(side.labelPosition, kSeamLabelScale * o.textHeight, seam.label, label);
+    }
   if (layout.hasTestRectangle) {
     const Eigen::Vector2d lo = layout.testRectangleMin, size = layout.testRectangleSize;
     MatrixX2d r(4, 2);

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <string_view>
@@ -104,6 +105,8 @@ struct Soup {
   PolygonSoup mesh;
   std::vector<Eigen::Vector2d> vertexUV;
   std::vector<char> hasVertexUV;
+  std::vector<Eigen::Vector2d> texcoords;  // the vt lines
+  std::vector<int> cornerTex;              // vt of each corner (-1: none), parallel to mesh.corners
 };
 
 // Whole file in memory, lines as views, numbers by std::from_chars (text_tokens.h): a line-wise
@@ -111,8 +114,8 @@ struct Soup {
 Soup parseObj(const std::string& bytes, const std::string& path) {
   Soup s;
   std::vector<Eigen::Vector3d>& points = s.mesh.points;
-  std::vector<Eigen::Vector2d> texcoords;
-  std::vector<int> cornerTex;  // texture index per corner, parallel to s.mesh.corners
+  std::vector<Eigen::Vector2d>& texcoords = s.texcoords;
+  std::vector<int>& cornerTex = s.cornerTex;
   int lineNo = 0;
   auto bad = [&](const std::string& what) {
     return std::runtime_error("cannot read '" + path + "': line " + std::to_string(lineNo) + ": " + what);
@@ -244,13 +247,21 @@ MeshData readMesh(const std::string& path, bool allowPolygons) {
   m.numFileFaces = mesh.numFaces();
   m.V.resize(static_cast<Eigen::Index>(mesh.points.size()), 3);
   for (std::size_t i = 0; i < mesh.points.size(); ++i) m.V.row(i) = mesh.points[i].transpose();
-  std::vector<std::array<int, 3>> tris;
+  std::vector<std::array<int, 3>> tris, trisTex;
   tris.reserve(static_cast<std::size_t>(mesh.numFaces()));
+  const bool cornerTex = soup.cornerTex.size() == mesh.corners.size() &&
+                         std::all_of(soup.cornerTex.begin(), soup.cornerTex.end(), [&](int t) {
+                           return t >= 0 && t < static_cast<int>(soup.texcoords.size());
+                         });
   for (int f = 0; f < mesh.numFaces(); ++f) {
     const int* poly = mesh.corners.data() + mesh.faceStart[f];
     const int n = mesh.faceSize(f);
     if (n == 3) {
       tris.push_back({poly[0], poly[1], poly[2]});
+      if (cornerTex) {
+        const int* t = soup.cornerTex.data() + mesh.faceStart[f];
+        trisTex.push_back({t[0], t[1], t[2]});
+      }
     } else {
       m.polygonFaces.push_back(f);
       if (allowPolygons && n > 3)  // fan triangulation, for callers that asked for it
@@ -268,12 +279,49 @@ MeshData readMesh(const std::string& path, bool allowPolygons) {
   }
   m.F.resize(static_cast<Eigen::Index>(tris.size()), 3);
   for (std::size_t f = 0; f < tris.size(); ++f) m.F.row(f) << tris[f][0], tris[f][1], tris[f][2];
+  if (cornerTex && m.polygonFaces.empty()) {
+    m.texcoords.resize(static_cast<Eigen::Index>(soup.texcoords.size()), 2);
+    for (std::size_t i = 0; i < soup.texcoords.size(); ++i) m.texcoords.row(i) = soup.texcoords[i].transpose();
+    m.FT.resize(m.F.rows(), 3);
+    for (std::size_t f = 0; f < trisTex.size(); ++f) m.FT.row(f) << trisTex[f][0], trisTex[f][1], trisTex[f][2];
+  }
   if (!mesh.points.empty() && !soup.hasVertexUV.empty() &&
       std::all_of(soup.hasVertexUV.begin(), soup.hasVertexUV.end(), [](char c) { return c; })) {
     m.U.resize(static_cast<Eigen::Index>(mesh.points.size()), 2);
     for (std::size_t i = 0; i < mesh.points.size(); ++i) m.U.row(i) = soup.vertexUV[i].transpose();
   }
   return m;
+}
+
+MeshData splitAtTexcoordSeams(const MeshData& m) {
+  if (m.FT.rows() != m.F.rows() || m.F.rows() == 0) return m;
+  // The vt of each vertex's first corner keeps the vertex; each other vt it meets makes a copy.
+  std::vector<int> first(m.V.rows(), -1);
+  std::map<std::pair<int, int>, int> copies;
+  std::vector<int> copyOf;  // the vertex each copy repeats
+  std::vector<int> copyTex;
+  MeshData out = m;
+  for (Eigen::Index f = 0; f < m.F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int v = m.F(f, k), t = m.FT(f, k);
+      if (first[v] < 0) first[v] = t;
+      if (first[v] == t) continue;
+      auto [it, added] = copies.emplace(std::make_pair(v, t), static_cast<int>(m.V.rows() + copyOf.size()));
+      if (added) {
+        copyOf.push_back(v);
+        copyTex.push_back(t);
+      }
+      out.F(f, k) = it->second;
+    }
+  out.V.conservativeResize(m.V.rows() + static_cast<Eigen::Index>(copyOf.size()), 3);
+  out.U.resize(out.V.rows(), 2);
+  for (Eigen::Index v = 0; v < m.V.rows(); ++v)
+    out.U.row(v) = first[v] >= 0 ? Eigen::RowVector2d(m.texcoords.row(first[v])) : Eigen::RowVector2d::Zero();
+  for (std::size_t c = 0; c < copyOf.size(); ++c) {
+    out.V.row(m.V.rows() + static_cast<Eigen::Index>(c)) = m.V.row(copyOf[c]);
+    out.U.row(m.V.rows() + static_cast<Eigen::Index>(c)) = m.texcoords.row(copyTex[c]);
+  }
+  return out;
 }
 
 void writeResultObj(const std::string& path, const MatrixX3d& V, const MatrixX2d& U,

@@ -36,6 +36,13 @@ Eigen::Vector2d notePosition(const PatternPiece& p, const ExportOptions& o) {
   return p.labelPosition - Eigen::Vector2d(0, 1.2 * o.textHeight);
 }
 
+MatrixX2d notchTick(const Eigen::Vector2d& at, const Eigen::Vector2d& outward, double seamAllowance) {
+  MatrixX2d t(2, 2);
+  t.row(0) = (at - (seamAllowance > 0 ? 0.0 : 3.0) * outward).transpose();
+  t.row(1) = (at + (seamAllowance + 3.0) * outward).transpose();
+  return t;
+}
+
 std::vector<MatrixX2d> grainArrowLines(const PatternPiece& p) {
   const Eigen::Vector2d a = p.grainStart, b = p.grainEnd;
   const double length = (b - a).norm();

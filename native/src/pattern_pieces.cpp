@@ -13,6 +13,9 @@
 
 namespace flatfit {
 
+// mm between a seam line and its seam label's position: inside the piece, clear of the line.
+constexpr double kSeamLabelInset = 8.0;
+
 double millimetresPer(LengthUnit unit) { return unit == LengthUnit::Inch ? 25.4 : 1.0; }
 
 const char* unitName(LengthUnit unit) { return unit == LengthUnit::Inch ? "in" : "mm"; }
@@ -206,6 +209,8 @@ void checkInputs(const MatrixX2d& U, const MatrixX3i& F, const PatternPiecesOpti
   if (!(o.seamAllowance >= 0) || !std::isfinite(o.seamAllowance))
     throw std::invalid_argument("the seam allowance must be zero or positive (mm)");
   if (!(o.arcTolerance > 0)) throw std::invalid_argument("arcTolerance must be positive (mm)");
+  if (!(o.notchSpacing >= 0) || !std::isfinite(o.notchSpacing))
+    throw std::invalid_argument("the notch spacing must be zero (notches at seam ends only) or positive (mm)");
   if (!(o.gap >= 0) || !(o.margin >= 0))
     throw std::invalid_argument("gap and margin must be >= 0 (mm)");
 }
@@ -241,16 +246,24 @@ PatternPiece makePiece(const MatrixX2d& Umm, const MatrixX3i& F, const std::vect
     throw std::runtime_error(
         "piece '" + name +
         "' has no boundary in the pattern (a closed surface cannot be cut flat)");
+  std::vector<std::pair<MatrixX2d, std::vector<int>>> sorted;
   for (const auto& l : loops) {
     MatrixX2d m(l.size(), 2);
     for (std::size_t i = 0; i < l.size(); ++i) m.row(i) = p.points.row(l[i]);
-    p.seamLine.push_back(m);
+    sorted.emplace_back(m, l);
   }
-  std::sort(p.seamLine.begin(), p.seamLine.end(), [](const MatrixX2d& a, const MatrixX2d& b) {
-    return std::abs(signedArea(a)) > std::abs(signedArea(b));
+  std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) {
+    return std::abs(signedArea(a.first)) > std::abs(signedArea(b.first));
   });
-  if (signedArea(p.seamLine[0]) < 0)
-    for (auto& l : p.seamLine) l = l.colwise().reverse().eval();
+  const bool mirrored = signedArea(sorted[0].first) < 0;
+  for (auto& [m, l] : sorted) {
+    if (mirrored) {
+      m = m.colwise().reverse().eval();
+      std::reverse(l.begin(), l.end());
+    }
+    p.seamLine.push_back(std::move(m));
+    p.seamLoopVertices.push_back(std::move(l));
+  }
   for (const auto& l : p.seamLine) p.seamLength += closedPolylineLength(l);
   p.longestExtent = (p.seamLine[0].colwise().maxCoeff() - p.seamLine[0].colwise().minCoeff()).maxCoeff();
 
@@ -440,6 +453,8 @@ PatternPiecesResult buildPatternPieces(const MatrixX2d& U, const MatrixX3i& F,
   // can still make it come out the other way; turning them all would only transpose it).
   const int grain = o.grainAlongLongEdge && o.sheetWidth <= 0 ? commonGrainAxis(r.pieces) : -1;
   packPieces(r, o, grain == 1 ? 2.0 : grain == 0 ? 0.5 : 1.0);
+  if (o.seamMarks && V.rows() == U.rows())
+    r.seams = findSeams(r.pieces, V, o.unitScale * 1000.0, o.notchSpacing, kSeamLabelInset);
   return r;
 }
 

@@ -48,6 +48,13 @@ struct PdfPainter {
         centredText(o.note, at.x(), at.y(), 0.6 * o.textHeight);
       }
     }
+    for (const Seam& seam : layout.seams)
+      for (const SeamSide& side : seam.sides) {
+        for (std::size_t k = 0; k < side.notches.size(); ++k)
+          path(notchTick(side.notches[k], side.outward[k], layout.seamAllowance), false);
+        page.stroke(0.5, 0, 0, 0);
+        centredText(seam.label, side.labelPosition.x(), side.labelPosition.y(), kSeamLabelScale * o.textHeight);
+      }
     if (layout.hasTestRectangle) {
       const Eigen::Vector2d lo = layout.testRectangleMin, s = layout.testRectangleSize;
       page.rectangle(lo.x(), height - lo.y() - s.y(), s.x(), s.y());

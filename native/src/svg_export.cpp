@@ -119,6 +119,22 @@ void exportSvg(const PatternPiecesResult& layout, const std::string& path, const
     }
     s << "</g>\n";
   }
+  if (!layout.seams.empty()) {
+    s << "<g id=\"notches\" class=\"notches\" fill=\"none\" stroke=\"#000000\" stroke-width=\"" << cutWidth
+      << "\">\n";
+    for (const Seam& seam : layout.seams)
+      for (const SeamSide& side : seam.sides)
+        for (std::size_t k = 0; k < side.notches.size(); ++k)
+          s << "<polyline points=\"" << c.points(notchTick(side.notches[k], side.outward[k], layout.seamAllowance))
+            << "\"/>\n";
+    s << "</g>\n<g id=\"labels\" class=\"seam-labels\" font-family=\"sans-serif\" font-size=\""
+      << c.len(kSeamLabelScale * o.textHeight) << "\" text-anchor=\"middle\" fill=\"#000000\">\n";
+    for (const Seam& seam : layout.seams)
+      for (const SeamSide& side : seam.sides)
+        s << "<text x=\"" << c.x(side.labelPosition.x()) << "\" y=\"" << c.y(side.labelPosition.y()) << "\">"
+          << xmlEscape(seam.label) << "</text>\n";
+    s << "</g>\n";
+  }
   if (layout.hasTestRectangle) {
     const Eigen::Vector2d lo = layout.testRectangleMin, size = layout.testRectangleSize;
     s << "<g id=\"test_rectangle\">\n<title>test rectangle 100 mm x 50 mm: measure it on the "

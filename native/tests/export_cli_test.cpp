@@ -48,6 +48,31 @@ TEST(ExportCli, WritesSvgDxfPdfAtTrueScale) {
   EXPECT_EQ(readText(pdf).substr(0, 5), "%PDF-");
 }
 
+// Two pieces written together (a vt per side on the cut, `f v/vt`, as core.write_result_obj writes
+// several pieces): two pieces on the sheet, and their 25 cm seam notched at 0, 10, 20, 25 cm.
+TEST(ExportCli, PiecesSharingASeamComeOutApartWithNotches) {
+  const std::string obj = tempPath("two.obj"), svg = tempPath("two.svg");
+  {
+    std::ofstream out(obj);
+    // A 40 x 25 cm sheet of two quads per row cut at x = 20: vertices 1-9 (3 x 3), the middle
+    // column 2, 5, 8 on the cut; the right piece's pattern 5 cm to the right.
+    for (int j = 0; j < 3; ++j)
+      for (int i = 0; i < 3; ++i) out << "v " << 20 * i << " " << 12.5 * j << " 0\n";
+    for (int j = 0; j < 3; ++j)
+      for (int i = 0; i < 3; ++i) out << "vt " << 20 * i << " " << 12.5 * j << "\n";
+    for (int j = 0; j < 3; ++j) out << "vt " << 25 << " " << 12.5 * j << "\n";  // 10-12: the cut, right side
+    for (int j = 0; j < 3; ++j) out << "vt " << 45 << " " << 12.5 * j << "\n";  // 13-15: the right edge
+    out << "g left\nf 1/1 2/2 5/5\nf 1/1 5/5 4/4\nf 4/4 5/5 8/8\nf 4/4 8/8 7/7\n";
+    out << "g right\nf 2/10 3/13 6/14\nf 2/10 6/14 5/11\nf 5/11 6/14 9/15\nf 5/11 9/15 8/12\n";
+  }
+  const CliRun r = runCli("export " + obj + " --unit-scale 0.01 --svg " + svg + " --notch-spacing 100");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("2 piece(s)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("seam A    250.00 mm in 3D"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("4 notches a side"), std::string::npos) << r.output;
+  EXPECT_NE(readText(svg).find("<g id=\"notches\""), std::string::npos);
+}
+
 // --note writes one line under every piece's name in each format.
 TEST(ExportCli, NoteGoesUnderEveryPiecesName) {
   const std::string obj = sheetResult(), svg = tempPath("n.svg"), dxf = tempPath("n.dxf"), pdf = tempPath("n.pdf");

@@ -32,6 +32,10 @@ struct MeshData {
   MatrixX2d U;                    // #V by 2 when the file has one texture coordinate per vertex
   std::vector<int> polygonFaces;  // indices (in file order) of faces with more than 3 corners
   int numFileFaces = 0;           // faces in the file, triangles and polygons
+  // OBJ files whose every triangle corner names a vt: those coordinates and each corner's
+  // (#F by 3); else empty.
+  MatrixX2d texcoords;
+  MatrixX3i FT;
   bool hasTexcoords() const { return U.rows() == V.rows() && V.rows() > 0; }
 };
 
@@ -40,6 +44,12 @@ struct MeshData {
 // polygons with more than three corners (unless allowPolygons). NaN / Inf coordinates are passed
 // on as they are: validation (checkPatch) names them.
 MeshData readMesh(const std::string& path, bool allowPolygons = false);
+
+// A pattern whose pieces share 3D vertices (an OBJ that gives a vertex different vt on
+// different sides of a seam, as one of several pieces is written): one vertex per distinct
+// (v, vt) pair of the triangle corners, the copies appended after the file's vertices at the
+// same positions, and U their vt. Vertices with one vt keep their index. Without FT: `m`.
+MeshData splitAtTexcoordSeams(const MeshData& m);
 
 // Writes M and D per the file contract; throws std::runtime_error when the file can't be written.
 void writeResultObj(const std::string& path, const MatrixX3d& V, const MatrixX2d& U,

@@ -4,11 +4,13 @@
 //   - SVG (svg_export.cpp, plain XML text): width/height in mm or in with a matching viewBox,
 //     so one user unit is one mm (or inch); one <g id="NAME"> per piece holding the groups
 //     NAME_cut (cut line), NAME_seam (seam line, dashed), NAME_grain (arrow), NAME_strain
-//     (triangles coloured by strain, optional) and the name as <text>; a group test_rectangle.
+//     (triangles coloured by strain, optional) and the name as <text>; a group test_rectangle;
+//     where pieces share seams, the groups notches (lines) and labels (the seams' letters).
 //   - DXF (dxf_export.cpp, dxflib, ASCII R12 / AC1009): one layer per piece named like the
 //     piece, holding the cut line (closed POLYLINE, colour 7), the seam line (closed POLYLINE,
 //     colour 1 = red; only with an allowance), the grain line (colour 5: a LINE plus two open
-//     POLYLINE arrow heads) and the name (TEXT); layer TEST_RECTANGLE (closed POLYLINE + TEXT).
+//     POLYLINE arrow heads) and the name (TEXT); layer TEST_RECTANGLE (closed POLYLINE + TEXT);
+//     layers NOTCHES (a LINE per notch) and LABELS (a TEXT per seam side) where seams exist.
 //     Lines are told apart by colour: dxflib writes no per-entity linetype in R12.
 //     $INSUNITS (4 mm, 1 inch) and $MEASUREMENT (1 metric, 0 imperial) declare the units.
 //   - PDF (pdf_export.cpp, written by pdf_document.cpp): one page of the sheet's size, or tiles
@@ -73,6 +75,12 @@ ExportResult exportPattern(const MatrixX2d& U, const MatrixX3i& F, const MatrixX
 
 // Colour of a strain value (RGB in 0..1): green at 0, yellow at max/2, red at >= max.
 Eigen::Vector3d strainColour(double strain, double max);
+
+// A notch as drawn (seam_marks.h): a tick from the seam line along the outward normal to 3 mm
+// past the cut line (from 3 mm inside where there is no seam allowance), as 2 points (mm).
+MatrixX2d notchTick(const Eigen::Vector2d& at, const Eigen::Vector2d& outward, double seamAllowance);
+// Height of the seam labels, times the piece names' (ExportOptions::textHeight).
+inline constexpr double kSeamLabelScale = 0.8;
 
 // The grain arrow of a piece as open polylines (mm on the sheet): [0] the shaft (2 points),
 // [1] and [2] the heads at the end and the start (3 points each: barb, tip, barb).

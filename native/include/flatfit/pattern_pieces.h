@@ -18,6 +18,8 @@
 // grain direction the sheet is long along it (grainAlongLongEdge). Pieces are translated,
 // never rotated or mirrored, so the grain and the fabric side stay as designed.
 //
+// With V, the seams the pieces share in 3D get labels and notches (seam_marks.h).
+//
 // Pieces: the connected components of (U, F) (faces sharing a vertex), or the distinct values
 // of `faceGroups` when given (#F ids). Coordinates: the pattern unit times `unitScale` metres;
 // everything in the result is in millimetres, y up, origin at the sheet's lower-left corner.
@@ -34,6 +36,7 @@
 #include <vector>
 
 #include "flatfit/mesh.h"
+#include "flatfit/seam_marks.h"
 
 namespace flatfit {
 
@@ -71,12 +74,17 @@ struct PatternPiecesOptions {
   // long along the grain as across (a roll's length); otherwise about square.
   bool grainAlongLongEdge = true;
   bool testRectangle = true;         // place a 100 x 50 mm test rectangle on the sheet
+  // Seams between pieces (seam_marks.h; needs V): a label on both sides and notches at their
+  // ends and every notchSpacing mm of 3D length (0: at the ends only).
+  bool seamMarks = true;
+  double notchSpacing = 100.0;
 };
 
 struct PatternPiece {
   std::string name;
   std::vector<MatrixX2d> seamLine;  // closed polylines (first point not repeated), mm on the
                                     // sheet; [0] the outer loop (CCW), then holes (CW)
+  std::vector<std::vector<int>> seamLoopVertices;  // each seamLine loop's rows of `points`
   std::vector<MatrixX2d> cutLine;   // the seam line offset by the allowance (= seamLine when 0)
   MatrixX2d points;                 // the piece's vertices on the sheet (mm), for triangles
   MatrixX3i faces;                  // the piece's triangles, indices into `points`
@@ -100,6 +108,7 @@ struct PatternPiecesResult {
   Eigen::Vector2d testRectangleMin{0, 0};      // lower-left corner (mm on the sheet)
   Eigen::Vector2d testRectangleSize{100, 50};  // mm
   double seamAllowance = 0;                    // mm, as used
+  std::vector<Seam> seams;                     // shared by pieces (with V and seamMarks)
 };
 
 // Throws std::invalid_argument for mismatched shapes, out-of-range indices, non-finite
