@@ -209,8 +209,8 @@ void checkInputs(const MatrixX2d& U, const MatrixX3i& F, const PatternPiecesOpti
   if (!(o.seamAllowance >= 0) || !std::isfinite(o.seamAllowance))
     throw std::invalid_argument("the seam allowance must be zero or positive (mm)");
   if (!(o.arcTolerance > 0)) throw std::invalid_argument("arcTolerance must be positive (mm)");
-  if (!(o.notchSpacing >= 0) || !std::isfinite(o.notchSpacing))
-    throw std::invalid_argument("the notch spacing must be zero (notches at seam ends only) or positive (mm)");
+  if (!(o.notchSpacing == 0 || o.notchSpacing >= 1) || !std::isfinite(o.notchSpacing))
+    throw std::invalid_argument("the notch spacing must be zero (notches at seam ends only) or at least 1 mm");
   if (!(o.gap >= 0) || !(o.margin >= 0))
     throw std::invalid_argument("gap and margin must be >= 0 (mm)");
 }

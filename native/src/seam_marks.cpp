@@ -93,13 +93,17 @@ std::vector<Seam> findSeams(const std::vector<PatternPiece>& pieces, const Matri
     for (std::size_t l = 0; l < loopIds[p].size(); ++l) {
       const std::vector<int>& id = loopIds[p][l];
       const int n = static_cast<int>(id.size());
+      // Whether edge i's partner runs the same way round its loop as edge i (the two pieces'
+      // patterns are oriented alike, one of them mirrored) rather than against it (the usual).
+      auto sameWay = [&](int i, const EdgeRef& e) { return loopIds[e.piece][e.loop][e.at] == id[i]; };
       // Runs of consecutive seam edges whose partners are consecutive edges of one loop.
       auto continues = [&](int i) {  // edge i continues the run of edge i - 1
-        const EdgeRef* a = partner({static_cast<int>(p), static_cast<int>(l), (i + n - 1) % n});
+        const int h = (i + n - 1) % n;
+        const EdgeRef* a = partner({static_cast<int>(p), static_cast<int>(l), h});
         const EdgeRef* b = partner({static_cast<int>(p), static_cast<int>(l), i});
-        if (!a || !b || a->piece != b->piece || a->loop != b->loop) return false;
+        if (!a || !b || a->piece != b->piece || a->loop != b->loop || sameWay(h, *a) != sameWay(i, *b)) return false;
         const int m = static_cast<int>(loopIds[a->piece][a->loop].size());
-        return (a->at + m - 1) % m == b->at;
+        return (a->at + (sameWay(i, *b) ? 1 : m - 1)) % m == b->at;
       };
       int first = 0;
       while (first < n && continues(first)) ++first;
@@ -126,26 +130,26 @@ std::vector<Seam> findSeams(const std::vector<PatternPiece>& pieces, const Matri
           xyz.push_back(V.row(a.vertexIndex[local]).transpose());
         }
         const int m = static_cast<int>(loopB.size());
-        for (int j = 0; j <= count; ++j) side[1].push_back(b.points.row(loopB[((other->at + 1 - j) % m + m) % m]).transpose());
-        std::reverse(side[1].begin(), side[1].end());  // now in loop order of piece b
+        const bool same = sameWay(start, *other);
+        for (int j = 0; j <= count; ++j)
+          side[1].push_back(b.points.row(loopB[((other->at + (same ? j : 1 - j)) % m + m) % m]).transpose());
+        if (!same) std::reverse(side[1].begin(), side[1].end());  // now in loop order of piece b
         for (int j = 0; j < count; ++j) taken.insert(pairKey(id[(start + j) % n], id[(start + j + 1) % n]));
         std::vector<double> cum{0};
         for (int j = 0; j < count; ++j) cum.push_back(cum.back() + (xyz[j + 1] - xyz[j]).norm() * mmPerUnit);
         seam.length = cum.back();
-        if (spacing > 0)
-          for (double t = 0; t < seam.length - spacing / 4; t += spacing) seam.notchArc.push_back(t);
-        else
-          seam.notchArc.push_back(0);
+        seam.notchArc.push_back(0);
+        for (int j = 1; spacing > 0 && j * spacing < seam.length - spacing / 4; ++j) seam.notchArc.push_back(j * spacing);
         if (!closed || count < n) seam.notchArc.push_back(seam.length);
         std::vector<double> reversed(cum.size());  // side 1's arc, from its own loop-order start
-        for (std::size_t j = 0; j < cum.size(); ++j) reversed[j] = seam.length - cum[cum.size() - 1 - j];
+        for (std::size_t j = 0; j < cum.size(); ++j) reversed[j] = same ? cum[j] : seam.length - cum[cum.size() - 1 - j];
         for (int s = 0; s < 2; ++s) {
           SeamSide& out = seam.sides[s];
           out.piece = s == 0 ? static_cast<int>(p) : other->piece;
           const std::vector<double>& arc = s == 0 ? cum : reversed;
           for (std::size_t j = 0; j + 1 < side[s].size(); ++j) out.patternLength += (side[s][j + 1] - side[s][j]).norm();
           for (double t : seam.notchArc) {
-            const auto [at, normal] = along(side[s], arc, s == 0 ? t : seam.length - t);
+            const auto [at, normal] = along(side[s], arc, s == 0 || same ? t : seam.length - t);
             out.notches.push_back(at);
             out.outward.push_back(normal);
           }

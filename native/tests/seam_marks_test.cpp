@@ -92,6 +92,35 @@ TEST(SeamMarks, NotchesSitAtTheSameThreeDArcLengthOnBothSides) {
               seam.sides[1].notches[0].y() - r.pieces[seam.sides[1].piece].seamLine[0].col(1).minCoeff(), 1e-9);
 }
 
+// A piece whose pattern is mirrored (all its triangles clockwise) runs round its seam the same
+// way as its neighbour: still one seam, its notches at the same 3D arc lengths, ticks outward.
+TEST(SeamMarks, AMirroredPieceStillSharesOneSeam) {
+  TwoPieces t = twoPieces();
+  const Eigen::Index half = t.V.rows() / 2;
+  t.U.bottomRows(half).col(0) *= -1;
+  PatternPiecesOptions o;
+  o.unitScale = 0.01;
+  const PatternPiecesResult r = buildPatternPieces(t.U, t.F, o, t.V);
+  ASSERT_EQ(r.seams.size(), 1u);
+  const Seam& seam = r.seams[0];
+  ASSERT_EQ(seam.notchArc.size(), 5u);
+  for (const SeamSide& side : seam.sides) {
+    const double scale = side.piece == 0 ? 1.01 : 0.99;
+    EXPECT_NEAR(side.patternLength, 400.0 * scale, 1e-9);
+    const Eigen::Vector2d centroid = r.pieces[side.piece].centroid;
+    for (std::size_t k = 0; k < side.notches.size(); ++k) {
+      EXPECT_NEAR((side.notches[k] - side.notches[0]).norm(), scale * seam.notchArc[k], 1e-9) << k;
+      EXPECT_GT((side.notches[k] - centroid).dot(side.outward[k]), 0) << k;
+    }
+  }
+  // Both sides start at the same 3D end (the patterns keep y up to the scale).
+  auto startHeight = [&](const SeamSide& side) {
+    const PatternPiece& p = r.pieces[side.piece];
+    return (side.notches[0].y() - p.seamLine[0].col(1).minCoeff()) / (side.piece == 0 ? 1.01 : 0.99);
+  };
+  EXPECT_NEAR(startHeight(seam.sides[0]), startHeight(seam.sides[1]), 1e-9);
+}
+
 TEST(SeamMarks, SpacingZeroMarksTheEndsOnlyAndOnePieceHasNone) {
   const TwoPieces t = twoPieces();
   PatternPiecesOptions o;

@@ -36,7 +36,7 @@ struct Seam {
 
 // The seams of `pieces` (their `seamLoopVertices` rows of `points`, in mm on the sheet) with
 // V the 3D position of each input pattern vertex (vertexIndex into V) and `mmPerUnit` the
-// millimetres of one unit of V. Notches every `spacing` mm (<= 0: at the ends only); a regular
+// millimetres of one unit of V. Notches every `spacing` mm (0: at the ends only); a regular
 // notch closer than spacing / 4 to the end is left out. `labelInset`: mm between the seam line
 // and a label's position.
 std::vector<Seam> findSeams(const std::vector<PatternPiece>& pieces, const MatrixX3d& V, double mmPerUnit,
