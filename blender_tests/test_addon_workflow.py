@@ -122,6 +122,39 @@ def test_two_patches_along_a_seam(addon):
     assert pattern.matrix_world.translation.x > before_world[:, 0].max()
 
 
+def test_darts_marked_as_seams_open_in_the_pattern(addon, tmp_path):
+    """Seams that start on the boundary and end inside a patch are darts: the fit cuts the patch
+    open along them, keeps them sewn in 3D and lets them open in the UV map; a doubly curved
+    cap then fits far closer (measured on this cap at 5 %: E / diagonal 1.7e-5 against 1.3e-3
+    without). The export labels and notches each dart."""
+    import test_patches
+    V, F, darts = test_patches._cap_with_darts()
+    quads = [(int(a), int(b), int(c), int(d)) for a, b, c, d in helpers.grid(12, 12, 2.0)[1]]
+    settings = bpy.context.scene.flatfit
+    errors = {}
+    for name, marked in (("cap", []), ("cap darts", darts)):
+        obj = helpers.make_object(name, V, quads)
+        if len(marked):
+            addon.mesh_io.mark_seams(obj.data, [marked])
+        before_world = world_positions(obj)
+        result, message = run_op("flatfit_fit")
+        assert result == {'FINISHED'}, message
+        fit = settings.last_fit
+        assert fit.num_patches == 1
+        assert len(obj.data.vertices) == len(V)  # the mesh keeps its vertices: the cut is in the UV map
+        if len(marked):  # sewn in 3D: the darts' vertices are boundary, they stay
+            assert np.array_equal(world_positions(obj)[np.unique(darts)], before_world[np.unique(darts)])
+        assert fit.max_principal_strain <= 0.05
+        errors[name] = fit.shape_error_over_diagonal
+        if len(marked):  # the export: one label per dart, notches on both legs
+            svg = str(tmp_path / "cap.svg")
+            assert bpy.ops.mesh.flatfit_export_pattern(filepath=svg, write_dxf=False, write_pdf=False) == {'FINISHED'}
+            text = open(svg, encoding="utf-8").read()
+            labels = text[text.index('<g id="labels"'):]
+            assert [m for m in re.findall(r">([A-Z]+)</text>", labels[:labels.index("</g>")])] == ["A", "B", "C", "D"]
+    assert errors["cap darts"] < 0.1 * errors["cap"]
+
+
 def test_pieces_named_after_materials(addon):
     obj, _ = two_patch_object("named")
     me = obj.data

@@ -173,3 +173,50 @@ def test_fit_mesh_remeshed_patches_still_meet(monkeypatch):
     assert again["max_strain"] == pytest.approx(r.metrics["max_strain"], abs=1e-12)
     pieces = [pf.pattern()[np.unique(pf.patch.F)] for pf in r.patches]
     assert not patches.boxes_overlap(pieces)
+
+
+def _cap_with_darts(n=12, radius=1.6):
+    """A 2 x 2 grid lifted onto a sphere of the given radius, and four darts from the middle of
+    each side a third of the way in: doubly curved cloth that darts flatten."""
+    V, quads = helpers.grid(n, n, 2.0)
+    V[:, :2] -= 1.0
+    V[:, 2] = np.sqrt(radius ** 2 - V[:, 0] ** 2 - V[:, 1] ** 2)
+    F = np.array(helpers.triangles_of(quads))
+    mid = n // 2
+
+    def at(i, j):
+        return j * (n + 1) + i
+    paths = ([at(mid, j) for j in range(mid - 1)], [at(mid, n - j) for j in range(mid - 1)],
+             [at(i, mid) for i in range(mid - 1)], [at(n - i, mid) for i in range(mid - 1)])
+    darts = np.array([e for path in paths for e in zip(path, path[1:])])
+    return V, F, darts
+
+
+def test_cut_open_splits_a_dart_but_not_its_tip():
+    V, quads = helpers.grid(6, 6, 1.0)
+    F = np.array(helpers.triangles_of(quads))
+    whole = patches.split_triangles(F, np.zeros(len(F), dtype=np.int64))[0]
+    # From the middle of the bottom edge (vertex 3) to the centre (24).
+    cut = patches.cut_open(whole, [(10, 3), (10, 17), (17, 24)])
+    assert sorted(cut.vertices[len(whole.vertices):].tolist()) == [3, 10, 17]
+    assert np.array_equal(cut.vertices[cut.F], whole.vertices[whole.F])  # the same triangles
+    assert core.check_patch(V[cut.vertices], cut.F).ok  # still a disk
+    # Edges on the boundary or outside the patch cut nothing.
+    assert patches.cut_open(whole, [(0, 1), (100, 101)]) is whole
+
+
+def test_darts_bring_a_cap_closer_and_open_in_the_pattern():
+    V, F, darts = _cap_with_darts()
+    plain = core.fit_mesh(V, F, max_strain=0.05)
+    darted = core.fit_mesh(V, F, darts=darts, max_strain=0.05)
+    e_plain = plain.metrics["shape_error_over_diagonal"]
+    e_darted = darted.metrics["shape_error_over_diagonal"]
+    assert e_darted < 0.1 * e_plain  # measured 1.7e-5 against 1.3e-3
+    assert darted.metrics["max_principal_strain"] <= 0.05
+    assert len(darted.patches) == 1
+    assert np.array_equal(darted.V[np.unique(darts)], V[np.unique(darts)])  # the darts stay sewn in 3D
+    # Corners on the two sides of a dart's first edge have different pattern points there.
+    a, b = darts[0]
+    tris = [t for t in range(len(F)) if a in F[t] and b in F[t]]
+    uv = [darted.corner_U[t][list(F[t]).index(a)] for t in tris]
+    assert len(tris) == 2 and np.linalg.norm(uv[0] - uv[1]) > 1e-3

@@ -670,7 +670,7 @@ def default_workers(num_patches: int) -> int:
     return max(1, min(num_patches, os.cpu_count() or 1))
 
 
-def fit_mesh(V, F, triangle_patch=None, names=None, progress=None, gap=None, workers=None,
+def fit_mesh(V, F, triangle_patch=None, names=None, progress=None, gap=None, workers=None, darts=None,
              **options) -> MeshFitResult:
     """Fits every patch of a mesh and lays the pieces out in one pattern.
 
@@ -679,7 +679,10 @@ def fit_mesh(V, F, triangle_patch=None, names=None, progress=None, gap=None, wor
     names: k patch names. gap: space between pieces in the layout (length; default 5 % of
     the largest piece). workers: patches fitted at once (default one per core; each fit then
     uses cpu_count // workers threads for its candidates unless `threads` is given; the result
-    does not depend on either). options: as fit_patch.
+    does not depend on either). darts: #D by 2 mesh vertex pairs, edges along which a patch is
+    cut open (patches.cut_open: seams that start on its boundary and end inside it); each side
+    of a dart is then boundary, kept where it is in 3D, and the pattern opens the dart (its two
+    sides are one seam of the piece for the export). options: as fit_patch.
 
     progress(stage, fraction, candidate, candidates, patch, patches) -> bool; False cancels.
 
@@ -693,6 +696,8 @@ def fit_mesh(V, F, triangle_patch=None, names=None, progress=None, gap=None, wor
     if triangle_patch is None:
         triangle_patch = np.zeros(len(F), dtype=np.int64)
     patch_list = _patches.split_triangles(F, triangle_patch, names)
+    if darts is not None and len(darts):
+        patch_list = [_patches.cut_open(p, darts) for p in patch_list]
     if not patch_list:
         raise PatchError(CheckResult(ok=False, problem="empty", message="The mesh has no faces.",
                                      vertices=np.empty(0, np.int64), faces=np.empty(0, np.int64),
@@ -742,6 +747,10 @@ def fit_mesh(V, F, triangle_patch=None, names=None, progress=None, gap=None, wor
         _raise_patch_error(errors, stop, patch_list)
 
     if any(not _same_topology(p, r) for p, r in zip(patch_list, results)):
+        if any(len(p.vertices) != len(np.unique(p.vertices)) for p in patch_list):
+            raise FitError("a patch with darts was fitted by the coarse-to-fine method, whose result has "
+                           "its own mesh: fit patches with darts with method direct, or below 20,000 "
+                           "faces with method auto")
         return _assemble_remeshed(V, F, patch_list, results, gap, checked, start)
 
     out_V = V.copy()

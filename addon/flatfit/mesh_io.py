@@ -280,6 +280,35 @@ def polygon_patch_labels(me: bpy.types.Mesh) -> np.ndarray:
                                    edge_vertices)
 
 
+def dart_edges(me: bpy.types.Mesh, poly_label) -> np.ndarray:
+    """(k, 2) vertex pairs of the edges marked as seams whose two polygons are in one patch
+    (poly_label, polygon_patch_labels): seams that end inside a patch, its darts."""
+    seam = np.empty(len(me.edges), dtype=bool)
+    me.edges.foreach_get("use_seam", seam)
+    if not seam.any():
+        return np.empty((0, 2), dtype=np.int64)
+    npoly, nloop = len(me.polygons), len(me.loops)
+    start = np.empty(npoly, dtype=np.int64)
+    total = np.empty(npoly, dtype=np.int64)
+    me.polygons.foreach_get("loop_start", start)
+    me.polygons.foreach_get("loop_total", total)
+    order = np.argsort(start, kind="stable")
+    loop_poly = np.repeat(order, total[order])
+    loop_edge = np.empty(nloop, dtype=np.int64)
+    me.loops.foreach_get("edge_index", loop_edge)
+    on_seam = seam[loop_edge]
+    edge, label = loop_edge[on_seam], np.asarray(poly_label)[loop_poly[on_seam]]
+    uses = np.bincount(edge, minlength=len(me.edges))
+    lo = np.full(len(me.edges), np.iinfo(np.int64).max)
+    hi = np.full(len(me.edges), -1)
+    np.minimum.at(lo, edge, label)
+    np.maximum.at(hi, edge, label)
+    darts = np.flatnonzero(seam & (uses == 2) & (lo == hi))
+    edge_vertices = np.empty(2 * len(me.edges), dtype=np.int64)
+    me.edges.foreach_get("vertices", edge_vertices)
+    return edge_vertices.reshape(-1, 2)[darts]
+
+
 def mark_seams(me: bpy.types.Mesh, vertex_pairs) -> None:
     """Marks as seams the edges between the given vertex pairs (a list of (k, 2) arrays)."""
     pairs = np.vstack([np.asarray(p, dtype=np.int64).reshape(-1, 2) for p in vertex_pairs])

@@ -153,6 +153,7 @@ class MeshData:
         self.F, self.tri_poly = mesh_io.read_loop_triangles(me)
         self.tri_loops = mesh_io.read_triangle_loops(me)
         self.poly_label = mesh_io.polygon_patch_labels(me)
+        self.darts = mesh_io.dart_edges(me, self.poly_label)  # seams that end inside a patch
         self.tri_label = self.poly_label[self.tri_poly] if len(self.tri_poly) else self.tri_poly
         self.names = patch_names(obj, me, self.poly_label)
         first = np.unique(self.poly_label, return_index=True)[1]
@@ -163,8 +164,10 @@ class MeshData:
     def num_patches(self) -> int:
         return len(self.names)
 
-    def patch_list(self):
-        return patches.split_triangles(self.F, self.tri_label, self.names)
+    def patch_list(self, names=None):
+        """The patches as the fit sees them: cut open along their darts."""
+        return [patches.cut_open(p, self.darts)
+                for p in patches.split_triangles(self.F, self.tri_label, names or self.names)]
 
 
 def _patch_boundary_edges(F) -> np.ndarray:
@@ -281,13 +284,14 @@ class FitJob:
     plain attributes, never bpy. `cancel()` makes the next progress report stop the fit."""
 
     def __init__(self, V, F, tri_poly, fit_kwargs, echo=False, triangle_patch=None, names=None,
-                 gap=None):
+                 gap=None, darts=None):
         self.V = V  # world positions of every mesh vertex (#V by 3)
         self.F = F  # loop triangles (#T by 3)
         self.tri_poly = tri_poly  # polygon of each loop triangle
         self.triangle_patch = triangle_patch  # patch of each triangle (None: one patch)
         self.names = names
         self.gap = gap
+        self.darts = darts  # (k, 2) vertex pairs the patches are cut open along (core.fit_mesh)
         self.fit_kwargs = dict(fit_kwargs)
         self.method = self.fit_kwargs.get("method", "direct")
         self.echo = echo  # print progress lines (background mode)
@@ -342,7 +346,8 @@ class FitJob:
     def run(self):
         try:
             self.result = core.fit_mesh(self.V, self.F, self.triangle_patch, names=self.names,
-                                        progress=self.progress, gap=self.gap, **self.fit_kwargs)
+                                        progress=self.progress, gap=self.gap, darts=self.darts,
+                                        **self.fit_kwargs)
             self.overall = 1.0
         except BaseException as err:  # noqa: BLE001 - the operator reports it
             self.error = err
@@ -438,7 +443,7 @@ class FitOperatorBase:
             return None
         gap = settings.piece_spacing if settings.piece_spacing > 0 else None
         job = FitJob(data.V, data.F, data.tri_poly, kwargs, echo=bool(bpy.app.background),
-                     triangle_patch=data.tri_label, names=data.names, gap=gap)
+                     triangle_patch=data.tri_label, names=data.names, gap=gap, darts=data.darts)
         job.data = data
         job.evaluated = evaluated
         job.modifiers = modifiers
@@ -845,7 +850,7 @@ def pattern_pieces_of(obj):
     uv = mesh_io.read_uv_per_loop(me, PATTERN_UV).astype(np.float64) * scale
     corner = uv[data.tri_loops]
     pieces = []
-    for patch in patches.split_triangles(data.F, data.tri_label, names):
+    for patch in data.patch_list(names):
         U = np.zeros((len(patch.vertices), 2))
         U[patch.F.reshape(-1)] = corner[patch.triangles].reshape(-1, 2)
         if not np.array_equal(U[patch.F], corner[patch.triangles]):

@@ -80,7 +80,9 @@ class Patch:
 
     name: str
     triangles: np.ndarray  # rows of the mesh's triangle array F that belong to this patch
-    vertices: np.ndarray  # mesh vertex of each local vertex (sorted, unique)
+    # Mesh vertex of each local vertex: sorted and unique, except that a patch cut open along
+    # darts (cut_open) has one local vertex per side of the cut, appended after the others.
+    vertices: np.ndarray
     F: np.ndarray  # #T_patch by 3 int32, local vertex indices (rows of `vertices`)
 
 
@@ -106,6 +108,62 @@ def split_triangles(F, triangle_label, names=None) -> list:
         patches.append(Patch(name=str(name), triangles=tris, vertices=vertices,
                              F=local.reshape(-1, 3).astype(np.int32)))
     return patches
+
+
+def cut_open(patch: Patch, cut_edges) -> Patch:
+    """The patch cut open along darts: `cut_edges` (#E by 2 mesh vertex pairs, any order) that
+    are inner edges of the patch. Around each vertex on a cut, its triangles fall into groups
+    joined across edges that are not cut; each group beyond the first gets a local vertex of its
+    own (the same mesh vertex), so a dart from the boundary to a tip inside becomes a slit whose
+    two sides the fit keeps together in 3D (they are boundary) and lets open in the pattern. A
+    tip, touched by one cut edge, stays one vertex. Edges that are not inner edges of the patch
+    are ignored; no cut edge in the patch: the patch itself."""
+    cut_edges = np.asarray(cut_edges, dtype=np.int64).reshape(-1, 2)
+    F = patch.F.astype(np.int64)
+    nv = len(patch.vertices)
+    # Local pairs of the cut edges that join two triangles of the patch.
+    pos = np.searchsorted(patch.vertices, cut_edges)
+    pos = np.minimum(pos, nv - 1)
+    inside = (patch.vertices[pos] == cut_edges).all(axis=1)
+    local = np.sort(pos[inside], axis=1)
+    edges = np.sort(np.stack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]], axis=1).reshape(-1, 2), axis=1)
+    key = edges[:, 0] * nv + edges[:, 1]
+    uniq, counts = np.unique(key, return_counts=True)
+    cut = set((local[:, 0] * nv + local[:, 1]).tolist()) & set(uniq[counts == 2].tolist())
+    if not cut:
+        return patch
+    corner_face = np.repeat(np.arange(len(F)), 3)
+    on_cut = {int(v) for k in cut for v in (k // nv, k % nv)}
+    order = np.argsort(F.reshape(-1), kind="stable")
+    bounds = np.searchsorted(F.reshape(-1)[order], np.arange(nv + 1))
+    newF = F.copy()
+    vertices = list(patch.vertices)
+    for v in sorted(on_cut):
+        faces = corner_face[order[bounds[v]:bounds[v + 1]]]
+        parent = {int(f): int(f) for f in faces}
+
+        def find(x):
+            while parent[x] != x:
+                parent[x] = parent[parent[x]]
+                x = parent[x]
+            return x
+        by_neighbour = {}
+        for f in faces:
+            for w in F[f]:
+                if w != v:
+                    by_neighbour.setdefault(int(w), []).append(int(f))
+        for w, fs in by_neighbour.items():
+            if len(fs) == 2 and min(v, w) * nv + max(v, w) not in cut:
+                parent[find(fs[0])] = find(fs[1])
+        groups = sorted({find(int(f)) for f in faces})
+        for g in groups[1:]:
+            copy = len(vertices)
+            vertices.append(patch.vertices[v])
+            for f in faces:
+                if find(int(f)) == g:
+                    newF[f][F[f] == v] = copy
+    return Patch(name=patch.name, triangles=patch.triangles, vertices=np.asarray(vertices, dtype=np.int64),
+                 F=newF.astype(np.int32))
 
 
 def pack_offsets(pieces, gap: float, width: float | None = None) -> np.ndarray:

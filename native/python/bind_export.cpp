@@ -122,6 +122,7 @@ void bind_export(py::module_& m) {
         for (const Seam& seam : r.layout.seams) {
           py::dict d;
           d["label"] = seam.label;
+          d["dart"] = seam.dart;
           d["length"] = seam.length;
           d["notch_arc"] = seam.notchArc;
           py::list sides;

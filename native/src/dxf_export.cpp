@@ -112,10 +112,10 @@ void exportDxf(const PatternPiecesResult& layout, const std::string& path, const
   for (const Seam& seam : layout.seams)
     for (const SeamSide& side : seam.sides) {
       for (std::size_t k = 0; k < side.notches.size(); ++k) {
-        const MatrixX2d t = notchTick(side.notches[k], side.outward[k], layout.seamAllowance) * d.perMm;
+        const MatrixX2d t = notchTick(layout, seam, side, k) * d.perMm;
         d.dxf.writeLine(w, DL_LineData(t(0, 0), t(0, 1), 0, t(1, 0), t(1, 1), 0), notch);
       }
-      d.text(side.labelPosition, kSeamLabelScale * o.textHeight, seam.label, label);
+      if (side.labelled) d.text(side.labelPosition, kSeamLabelScale * o.textHeight, seam.label, label);
     }
   if (layout.hasTestRectangle) {
     const Eigen::Vector2d lo = layout.testRectangleMin, size = layout.testRectangleSize;

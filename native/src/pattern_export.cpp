@@ -36,10 +36,12 @@ Eigen::Vector2d notePosition(const PatternPiece& p, const ExportOptions& o) {
   return p.labelPosition - Eigen::Vector2d(0, 1.2 * o.textHeight);
 }
 
-MatrixX2d notchTick(const Eigen::Vector2d& at, const Eigen::Vector2d& outward, double seamAllowance) {
+MatrixX2d notchTick(const PatternPiecesResult& layout, const Seam& seam, const SeamSide& side, std::size_t k) {
+  const double allowance = seam.dart ? 0.0 : layout.seamAllowance;
+  const Eigen::Vector2d at = side.notches[k], out = side.outward[k];
   MatrixX2d t(2, 2);
-  t.row(0) = (at - (seamAllowance > 0 ? 0.0 : 3.0) * outward).transpose();
-  t.row(1) = (at + (seamAllowance + 3.0) * outward).transpose();
+  t.row(0) = (at - (allowance > 0 ? 0.0 : 3.0) * out).transpose();
+  t.row(1) = (at + (allowance + 3.0) * out).transpose();
   return t;
 }
 

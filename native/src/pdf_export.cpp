@@ -51,9 +51,10 @@ struct PdfPainter {
     for (const Seam& seam : layout.seams)
       for (const SeamSide& side : seam.sides) {
         for (std::size_t k = 0; k < side.notches.size(); ++k)
-          path(notchTick(side.notches[k], side.outward[k], layout.seamAllowance), false);
+          path(notchTick(layout, seam, side, k), false);
         page.stroke(0.5, 0, 0, 0);
-        centredText(seam.label, side.labelPosition.x(), side.labelPosition.y(), kSeamLabelScale * o.textHeight);
+        if (side.labelled)
+          centredText(seam.label, side.labelPosition.x(), side.labelPosition.y(), kSeamLabelScale * o.textHeight);
       }
     if (layout.hasTestRectangle) {
       const Eigen::Vector2d lo = layout.testRectangleMin, s = layout.testRectangleSize;

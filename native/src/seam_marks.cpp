@@ -119,6 +119,7 @@ std::vector<Seam> findSeams(const std::vector<PatternPiece>& pieces, const Matri
         // Side 0: this loop from `start`; side 1: the partners' edges, which run the other way.
         Seam seam;
         seam.label = seamLabel(static_cast<int>(seams.size()));
+        seam.dart = other->piece == static_cast<int>(p);
         std::vector<Eigen::Vector2d> side[2];
         std::vector<Eigen::Vector3d> xyz;
         const PatternPiece& a = pieces[p];
@@ -155,6 +156,7 @@ std::vector<Seam> findSeams(const std::vector<PatternPiece>& pieces, const Matri
           }
           const auto [mid, normal] = along(side[s], arc, seam.length / 2);
           out.labelPosition = mid - labelInset * normal;
+          out.labelled = s == 0 || !seam.dart;
         }
         seams.push_back(std::move(seam));
       }

@@ -125,14 +125,15 @@ void exportSvg(const PatternPiecesResult& layout, const std::string& path, const
     for (const Seam& seam : layout.seams)
       for (const SeamSide& side : seam.sides)
         for (std::size_t k = 0; k < side.notches.size(); ++k)
-          s << "<polyline points=\"" << c.points(notchTick(side.notches[k], side.outward[k], layout.seamAllowance))
+          s << "<polyline points=\"" << c.points(notchTick(layout, seam, side, k))
             << "\"/>\n";
     s << "</g>\n<g id=\"labels\" class=\"seam-labels\" font-family=\"sans-serif\" font-size=\""
       << c.len(kSeamLabelScale * o.textHeight) << "\" text-anchor=\"middle\" fill=\"#000000\">\n";
     for (const Seam& seam : layout.seams)
       for (const SeamSide& side : seam.sides)
-        s << "<text x=\"" << c.x(side.labelPosition.x()) << "\" y=\"" << c.y(side.labelPosition.y()) << "\">"
-          << xmlEscape(seam.label) << "</text>\n";
+        if (side.labelled)
+          s << "<text x=\"" << c.x(side.labelPosition.x()) << "\" y=\"" << c.y(side.labelPosition.y()) << "\">"
+            << xmlEscape(seam.label) << "</text>\n";
     s << "</g>\n";
   }
   if (layout.hasTestRectangle) {

@@ -76,9 +76,10 @@ ExportResult exportPattern(const MatrixX2d& U, const MatrixX3i& F, const MatrixX
 // Colour of a strain value (RGB in 0..1): green at 0, yellow at max/2, red at >= max.
 Eigen::Vector3d strainColour(double strain, double max);
 
-// A notch as drawn (seam_marks.h): a tick from the seam line along the outward normal to 3 mm
-// past the cut line (from 3 mm inside where there is no seam allowance), as 2 points (mm).
-MatrixX2d notchTick(const Eigen::Vector2d& at, const Eigen::Vector2d& outward, double seamAllowance);
+// Notch k of a seam side as drawn (seam_marks.h), 2 points (mm): a tick from the seam line
+// along the outward normal to 3 mm past the cut line; where no cut line runs along the seam
+// (no seam allowance, or a dart, whose legs the cut line bridges) 3 mm either side of it.
+MatrixX2d notchTick(const PatternPiecesResult& layout, const Seam& seam, const SeamSide& side, std::size_t k);
 // Height of the seam labels, times the piece names' (ExportOptions::textHeight).
 inline constexpr double kSeamLabelScale = 0.8;
 

@@ -24,11 +24,13 @@ struct SeamSide {
   std::vector<Eigen::Vector2d> notches;   // on the seam line (mm on the sheet), start to end
   std::vector<Eigen::Vector2d> outward;   // unit outward normal of the seam line at each notch
   Eigen::Vector2d labelPosition{0, 0};    // inside the piece next to the seam's middle
+  bool labelled = true;                   // draw the label here (a dart is labelled once)
   double patternLength = 0;      // mm, length of this side in the pattern
 };
 
 struct Seam {
   std::string label;             // "A", "B", ...
+  bool dart = false;             // both sides on one piece: the legs of a dart
   double length = 0;             // mm, 3D length (M, times the unit scale)
   std::vector<double> notchArc;  // mm of 3D arc length from the start of each notch
   SeamSide sides[2];
