@@ -866,6 +866,12 @@ def _raise_patch_error(errors, stop, patch_list):
         raise PatchError(dataclasses.replace(
             r, message=prefix + r.message, vertices=patch.vertices[verts],
             faces=patch.triangles[faces])) from err
+    darted = len(patch.vertices) != len(np.unique(patch.vertices))
+    if darted and isinstance(err, FitError) and "overlaps itself" in str(err):
+        # A dart only opens where the cloth bulges; where the surface is saddle-shaped its legs
+        # would have to cross.
+        raise FitError(prefix + str(err) + " With darts: a dart whose legs cross in the pattern lies where the "
+                       "surface is saddle-shaped; remove that dart or move it to where the piece bulges.") from err
     if prefix:
         if isinstance(err, (FitError, ValueError)):
             raise type(err)(prefix + str(err)) from err

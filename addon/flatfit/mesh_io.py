@@ -254,11 +254,8 @@ def read_triangle_loops(me: bpy.types.Mesh) -> np.ndarray:
     return loops.reshape(n, 3)
 
 
-def polygon_patch_labels(me: bpy.types.Mesh) -> np.ndarray:
-    """#polygons patch label: polygons joined across edges not marked as seams and vertices no
-    seam touches (loose parts apart). See patches.polygon_patches."""
-    from . import patches
-
+def _loop_polygons_and_edges(me: bpy.types.Mesh):
+    """(#L polygon of each loop, #L edge of each loop)."""
     npoly, nloop = len(me.polygons), len(me.loops)
     start = np.empty(npoly, dtype=np.int64)
     total = np.empty(npoly, dtype=np.int64)
@@ -272,6 +269,16 @@ def polygon_patch_labels(me: bpy.types.Mesh) -> np.ndarray:
         raise ValueError(f"{me.name}: polygon loop ranges do not cover the loops (run Mesh > Clean Up)")
     loop_edge = np.empty(nloop, dtype=np.int64)
     me.loops.foreach_get("edge_index", loop_edge)
+    return loop_poly, loop_edge
+
+
+def polygon_patch_labels(me: bpy.types.Mesh) -> np.ndarray:
+    """#polygons patch label: polygons joined across edges not marked as seams and vertices no
+    seam touches (loose parts apart). See patches.polygon_patches."""
+    from . import patches
+
+    npoly = len(me.polygons)
+    loop_poly, loop_edge = _loop_polygons_and_edges(me)
     seam = np.empty(len(me.edges), dtype=bool)
     me.edges.foreach_get("use_seam", seam)
     edge_vertices = np.empty(2 * len(me.edges), dtype=np.int64)
@@ -287,15 +294,7 @@ def dart_edges(me: bpy.types.Mesh, poly_label) -> np.ndarray:
     me.edges.foreach_get("use_seam", seam)
     if not seam.any():
         return np.empty((0, 2), dtype=np.int64)
-    npoly, nloop = len(me.polygons), len(me.loops)
-    start = np.empty(npoly, dtype=np.int64)
-    total = np.empty(npoly, dtype=np.int64)
-    me.polygons.foreach_get("loop_start", start)
-    me.polygons.foreach_get("loop_total", total)
-    order = np.argsort(start, kind="stable")
-    loop_poly = np.repeat(order, total[order])
-    loop_edge = np.empty(nloop, dtype=np.int64)
-    me.loops.foreach_get("edge_index", loop_edge)
+    loop_poly, loop_edge = _loop_polygons_and_edges(me)
     on_seam = seam[loop_edge]
     edge, label = loop_edge[on_seam], np.asarray(poly_label)[loop_poly[on_seam]]
     uses = np.bincount(edge, minlength=len(me.edges))
