@@ -213,9 +213,10 @@ def orient_upright(U, V, F, up=(0.0, 0.0, 1.0)):
 FIT_METHODS = ("fl", "direct", "multiscale", "auto")
 # "fl": FL-mesh processing + layout only (strain ~0, larger shape error); "direct": fit + relax
 # to the strain limit; "multiscale": coarse-to-fine for dense patches (paper Sec. 3); "auto":
-# multiscale above 20,000 faces; below, a strain-limited fit on P's own mesh first (from P's layout,
-# then from the FL mesh's), and direct where that cannot reach the limit. A native module built before multiscale
-# existed knows only "fl" and "direct": there "auto" runs as "direct" (see _native_fit).
+# multiscale above 20,000 faces; below, a strain-limited fit on P's own mesh first (from P's
+# layout, then from the FL mesh's), and direct where that cannot reach the limit. A native module
+# built before multiscale existed knows only "fl" and "direct": there "auto" runs as "direct"
+# (see _native_fit).
 
 
 class FitError(RuntimeError):

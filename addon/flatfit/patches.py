@@ -117,7 +117,8 @@ def cut_open(patch: Patch, cut_edges) -> Patch:
     own (the same mesh vertex), so a dart from the boundary to a tip inside becomes a slit whose
     two sides the fit keeps together in 3D (they are boundary) and lets open in the pattern. A
     tip, touched by one cut edge, stays one vertex. Edges that are not inner edges of the patch
-    are ignored; no cut edge in the patch: the patch itself."""
+    are ignored; no cut edge in the patch: the patch itself. `patch` as split_triangles makes it
+    (sorted vertices)."""
     cut_edges = np.asarray(cut_edges, dtype=np.int64).reshape(-1, 2)
     F = patch.F.astype(np.int64)
     nv = len(patch.vertices)
