@@ -11,6 +11,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <tuple>
 #include <sstream>
 #include <string_view>
 #include <sys/stat.h>
@@ -295,9 +296,10 @@ MeshData readMesh(const std::string& path, bool allowPolygons) {
 
 MeshData splitAtTexcoordSeams(const MeshData& m) {
   if (m.FT.rows() != m.F.rows() || m.F.rows() == 0) return m;
-  // The vt of each vertex's first corner keeps the vertex; each other vt it meets makes a copy.
+  // The vt of each vertex's first corner keeps the vertex; each other pattern point it meets
+  // (vt lines with other coordinates) makes a copy.
   std::vector<int> first(m.V.rows(), -1);
-  std::map<std::pair<int, int>, int> copies;
+  std::map<std::tuple<int, double, double>, int> copies;
   std::vector<int> copyOf;  // the vertex each copy repeats
   std::vector<int> copyTex;
   MeshData out = m;
@@ -305,8 +307,9 @@ MeshData splitAtTexcoordSeams(const MeshData& m) {
     for (int k = 0; k < 3; ++k) {
       const int v = m.F(f, k), t = m.FT(f, k);
       if (first[v] < 0) first[v] = t;
-      if (first[v] == t) continue;
-      auto [it, added] = copies.emplace(std::make_pair(v, t), static_cast<int>(m.V.rows() + copyOf.size()));
+      if (m.texcoords.row(first[v]) == m.texcoords.row(t)) continue;
+      auto [it, added] = copies.emplace(std::make_tuple(v, m.texcoords(t, 0), m.texcoords(t, 1)),
+                                        static_cast<int>(m.V.rows() + copyOf.size()));
       if (added) {
         copyOf.push_back(v);
         copyTex.push_back(t);

@@ -724,8 +724,8 @@ FitResult fitOwnMesh(const Patch& P, const FitOptions& options, const ProgressCa
   if (layout.flippedTriangles == 0) reached = fitOwnMeshFrom(P, onP, layout.U, options, progress, r);
   if (!reached) {
     // P's layout turns triangles over, or its local/global fit does (or lets the pattern
-    // overlap itself): the FL mesh's layout, a valid pattern of P's faces with every angle sum
-    // kept, is the second start.
+    // overlap itself): the FL mesh's layout, a valid pattern of P's faces (isometric to the FL
+    // mesh, which is near P), is the second start.
     FitOptions fl = options;
     fl.method = "fl";
     fl.strainMeasure = "edge";

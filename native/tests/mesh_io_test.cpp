@@ -38,6 +38,36 @@ TEST(MeshIo, ObjRoundTripKeepsDoublePrecisionAndThePattern) {
   EXPECT_EQ(d.U, U);
 }
 
+// Several pieces written together give a vertex on a cut one vt per side: splitting makes one
+// vertex per side (the copy at the same 3D point), while vt lines that repeat the same pattern
+// point split nothing.
+TEST(MeshIo, SplitAtTexcoordSeamsMakesOneVertexPerPatternPoint) {
+  const MeshData d = readMesh(writeText("pieces.obj",
+                                        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+                                        "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 5 0\nvt 5 1\nvt 1 1\n"
+                                        "f 1/1 2/2 3/3\nf 1/5 3/6 4/4\nf 2/2 3/7 1/1\n"));
+  ASSERT_EQ(d.FT.rows(), 3);
+  const MeshData s = splitAtTexcoordSeams(d);
+  // Vertices 1 and 3 meet the pattern points (0,0)/(5,0) and (1,1)/(5,1): one copy each; vt 7
+  // repeats vt 3's point.
+  ASSERT_EQ(s.V.rows(), 6);
+  EXPECT_EQ(s.V.row(4), d.V.row(0));
+  EXPECT_EQ(s.V.row(5), d.V.row(2));
+  EXPECT_EQ(s.F.row(0), Eigen::RowVector3i(0, 1, 2));
+  EXPECT_EQ(s.F.row(1), Eigen::RowVector3i(4, 5, 3));
+  EXPECT_EQ(s.F.row(2), Eigen::RowVector3i(1, 2, 0));
+  EXPECT_EQ(s.U.row(4), Eigen::RowVector2d(5, 0));
+  EXPECT_EQ(s.U.row(3), Eigen::RowVector2d(0, 1));
+  // A file with one vt per vertex comes back as it is.
+  const auto m = test::grid(3, 2);
+  const std::string path = ::testing::TempDir() + "flatfit_io_single.obj";
+  writeResultObj(path, m.V, m.V.leftCols<2>(), m.F);
+  const MeshData one = readMesh(path), same = splitAtTexcoordSeams(one);
+  EXPECT_EQ(same.V, one.V);
+  EXPECT_EQ(same.F, one.F);
+  EXPECT_EQ(same.U, one.U);
+}
+
 TEST(MeshIo, ObjNegativeIndicesAndSlashForms) {
   const MeshData d = readMesh(writeText("forms.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\n"
                                                       "f -3//1 -2//1 -1//1\nf 1/1/1 2/1/1 3/1/1\n"));

@@ -47,8 +47,9 @@ MeshData readMesh(const std::string& path, bool allowPolygons = false);
 
 // A pattern whose pieces share 3D vertices (an OBJ that gives a vertex different vt on
 // different sides of a seam, as one of several pieces is written): one vertex per distinct
-// (v, vt) pair of the triangle corners, the copies appended after the file's vertices at the
-// same positions, and U their vt. Vertices with one vt keep their index. Without FT: `m`.
+// (v, pattern point) pair of the triangle corners, the copies appended after the file's
+// vertices at the same positions, and U their pattern points. Vertices with one pattern point
+// (however many vt lines give it) keep their index. Without FT: `m`.
 MeshData splitAtTexcoordSeams(const MeshData& m);
 
 // Writes M and D per the file contract; throws std::runtime_error when the file can't be written.
