@@ -220,3 +220,39 @@ def test_darts_bring_a_cap_closer_and_open_in_the_pattern():
     tris = [t for t in range(len(F)) if a in F[t] and b in F[t]]
     uv = [darted.corner_U[t][list(F[t]).index(a)] for t in tris]
     assert len(tris) == 2 and np.linalg.norm(uv[0] - uv[1]) > 1e-3
+
+
+def _seams_of(result, F, tmp_path):
+    """The seams export_pattern finds in a fit_mesh result (lengths in mm, the mesh in metres)."""
+    from flatfit import export_core
+    U, Fp, Vp = export_core.pattern_from_corners(result.V, F, result.corner_U)
+    return export_core.export_pattern(U, Fp, Vp, svg=str(tmp_path / "seams.svg"), notch_spacing=100)["seams"]
+
+
+def test_sewn_seams_match_within_a_tenth_of_a_percent(tmp_path):
+    """Two halves of a spherical cap sharing a seam, and the cap with darts: every seam side's
+    pattern length within 0.04 % of the seam's 3D length, so the two sides agree within 0.1 %,
+    and so does every stretch between consecutive notches."""
+    V, F, darts = _cap_with_darts()
+    V = V * 0.3  # a 60 cm cap
+    halves = (V[F].mean(axis=1)[:, 0] > 0).astype(np.int64)
+    for label, cut in ((halves, None), (np.zeros(len(F), dtype=np.int64), darts)):
+        r = core.fit_mesh(V, F, triangle_patch=label, darts=cut, max_strain=0.05)
+        assert r.metrics["max_principal_strain"] <= 0.05
+        seams = _seams_of(r, F, tmp_path)
+        assert len(seams) == (1 if cut is None else 4)
+        for seam in seams:
+            a, b = seam["sides"]
+            for side in (a, b):
+                assert abs(side["pattern_length"] / seam["length"] - 1) <= 4e-4 + 1e-9
+            assert abs(a["pattern_length"] - b["pattern_length"]) <= 1e-3 * seam["length"]
+            stretch = [np.linalg.norm(np.diff(np.array(s["notches"]), axis=0), axis=1) for s in (a, b)]
+            assert np.all(np.abs(stretch[0] - stretch[1]) <= 1e-3 * np.diff(seam["notch_arc"]) + 1e-9)
+
+
+def test_sewing_is_refused_where_the_fit_cannot_keep_it():
+    V, F, _ = _cap_with_darts()
+    with pytest.raises(ValueError, match="seam"):
+        core.fit_patch(V, F, seam_edges=[[14, 15]], max_strain=0.05)  # an inner edge
+    with pytest.raises(ValueError, match="seams are kept"):
+        core.fit_patch(V, F, seam_edges=[[0, 1]], max_strain=0.05, warp=0.01)

@@ -289,7 +289,7 @@ def fit_options(method: str = "direct", max_strain: float | None = None, fit_tol
                 constrained_stages: int = 4, remesh_levels: int = 0,
                 inflation_levels: int = 0, strain_measure: str = "triangle",
                 warp: float = 0.0, weft: float = 0.0, shear: float = 0.0,
-                grain_angle: float = 90.0, up=(0.0, 0.0, 1.0)) -> dict:
+                grain_angle: float = 90.0, up=(0.0, 0.0, 1.0), seam_edges=None) -> dict:
     """The native options dict, validated (ValueError with the allowed range). Strains are
     fractions (0.05 = 5 %). max_strain: the limit in every direction (default 5 %, or none
     beyond the woven limits where those are given). constrained_stages: barrier stages of the
@@ -299,7 +299,11 @@ def fit_options(method: str = "direct", max_strain: float | None = None, fit_tol
     Woven fabric: warp / weft (fractions, 0 = none) bound the strain along and across the grain,
     shear (degrees, 0 = none) the change of the angle between them; the grain runs at
     grain_angle degrees from the pattern's u axis (90: +v), and the fit turns each piece so that
-    `up` (the model's up, Blender's Z) runs along +v."""
+    `up` (the model's up, Blender's Z) runs along +v. seam_edges: (k, 2) vertex pairs of the
+    patch's boundary edges that are sewn to another piece (or to another part of this one's
+    boundary, a dart): each keeps its pattern length within 0.04 % of its 3D length, so both
+    sides of a seam agree within 0.1 % over any stretch of it (method direct or auto, one limit,
+    below the coarse-to-fine size)."""
     if method not in FIT_METHODS:
         raise ValueError(f"method must be one of {FIT_METHODS}, got {method!r}")
     if strain_measure not in ("triangle", "edge"):
@@ -343,6 +347,11 @@ def fit_options(method: str = "direct", max_strain: float | None = None, fit_tol
     options["remesh_levels"] = _whole("remesh_levels", remesh_levels, minimum=0)
     options["inflation_levels"] = _whole("inflation_levels", inflation_levels, minimum=0)
     options["strain_measure"] = strain_measure
+    if seam_edges is not None and len(seam_edges):
+        seams = np.asarray(seam_edges, dtype=np.int64).reshape(-1, 2)
+        if seams.min() < 0:
+            raise ValueError("seam_edges must be vertex indices (>= 0)")
+        options["seam_edges"] = seams.tolist()
     return options
 
 
@@ -672,7 +681,7 @@ def default_workers(num_patches: int) -> int:
 
 
 def fit_mesh(V, F, triangle_patch=None, names=None, progress=None, gap=None, workers=None, darts=None,
-             **options) -> MeshFitResult:
+             sew=True, **options) -> MeshFitResult:
     """Fits every patch of a mesh and lays the pieces out in one pattern.
 
     V #V by 3, F #T by 3 (triangles). triangle_patch: #T patch label of each triangle (0..k-1;
@@ -683,7 +692,10 @@ def fit_mesh(V, F, triangle_patch=None, names=None, progress=None, gap=None, wor
     does not depend on either). darts: #D by 2 mesh vertex pairs, edges along which a patch is
     cut open (patches.cut_open: seams that start on its boundary and end inside it); each side
     of a dart is then boundary, kept where it is in 3D, and the pattern opens the dart (its two
-    sides are one seam of the piece for the export). options: as fit_patch.
+    sides are one seam of the piece for the export). sew: where patches share boundary edges (a
+    seam between them, or a dart's two sides), hold each such edge's pattern length to its 3D
+    length (fit_options' seam_edges), so that both sides of every seam agree within 0.1 % over
+    any stretch of it. options: as fit_patch.
 
     progress(stage, fraction, candidate, candidates, patch, patches) -> bool; False cancels.
 
@@ -711,6 +723,9 @@ def fit_mesh(V, F, triangle_patch=None, names=None, progress=None, gap=None, wor
     if progress is not None and not callable(progress):
         raise ValueError("progress must be callable")
 
+    # Each patch's boundary edges that another patch (or its own other side, along a dart) shares:
+    # the fit holds their pattern lengths to their 3D lengths, so the seams match.
+    seams_of = _patches.shared_boundary_edges(patch_list) if sew else [[] for _ in patch_list]
     stop = []  # set once any patch fails or cancels: the others stop at their next report
 
     def run(k, patch):
@@ -721,7 +736,9 @@ def fit_mesh(V, F, triangle_patch=None, names=None, progress=None, gap=None, wor
                 return True
             return progress(stage, fraction, candidate, candidates, k, len(patch_list))
         try:
-            return fit_patch(V[patch.vertices], patch.F, progress=report, **options)
+            seams = seams_of[k]
+            extra = {"seam_edges": seams} if len(seams) and _sewable(checked, len(patch.F)) else {}
+            return fit_patch(V[patch.vertices], patch.F, progress=report, **options, **extra)
         except BaseException:
             stop.append(k)
             raise
@@ -785,6 +802,14 @@ def fit_mesh(V, F, triangle_patch=None, names=None, progress=None, gap=None, wor
         metrics=combine_metrics(parts, len(V), _diagonal(V, F)), seconds=_now() - start,
         method=checked["method"], max_strain=checked["max_strain"], F=F, remeshed=False,
         input_patches=patch_list)
+
+
+def _sewable(checked: dict, num_faces: int) -> bool:
+    """Whether a fit with these (validated) options keeps seam edges: one strain limit in
+    triangles, method direct or auto below the coarse-to-fine size (pipeline.h: seamEdges)."""
+    woven = any(key in checked for key in ("warp", "weft", "shear_degrees"))
+    return (not woven and checked["strain_measure"] == "triangle" and checked["method"] != "fl"
+            and not native().runs_multiscale(num_faces, checked["method"]))
 
 
 def _same_topology(patch, r) -> bool:

@@ -167,6 +167,22 @@ def cut_open(patch: Patch, cut_edges) -> Patch:
                  F=newF.astype(np.int32))
 
 
+def shared_boundary_edges(patch_list) -> list:
+    """Per patch, (k, 2) local vertex pairs of its boundary edges whose mesh vertex pair is a
+    boundary edge of another patch, or a second time of the same one (the two sides of a dart):
+    the seams, side by side."""
+    boundary = []
+    for p in patch_list:
+        e = np.sort(np.vstack([p.F[:, [0, 1]], p.F[:, [1, 2]], p.F[:, [2, 0]]]), axis=1)
+        uniq, count = np.unique(e, axis=0, return_counts=True)
+        boundary.append(uniq[count == 1])
+    keys = [np.sort(p.vertices[b], axis=1) for p, b in zip(patch_list, boundary)]
+    everything = np.vstack(keys) if keys else np.empty((0, 2), dtype=np.int64)
+    uniq, count = np.unique(everything, axis=0, return_counts=True)
+    shared = {tuple(k) for k in uniq[count >= 2].tolist()}
+    return [b[[tuple(k) in shared for k in key.tolist()]] if len(b) else b for b, key in zip(boundary, keys)]
+
+
 def pack_offsets(pieces, gap: float, width: float | None = None) -> np.ndarray:
     """Translations (#pieces by 2) that lay 2D point sets out without overlap: shelf packing of
     their bounding boxes, tallest first, `gap` apart, each box's lower-left corner moved to its

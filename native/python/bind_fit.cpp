@@ -4,6 +4,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <array>
 #include <set>
 
 #include "flatfit/closest_point.h"
@@ -23,7 +24,8 @@ FitOptions fitOptionsFrom(const py::dict& d) {
                                               "perturb_magnitude", "anchors", "threads",
                                               "constrained_stages", "remesh_levels",
                                               "inflation_levels", "strain_measure", "warp", "weft",
-                                              "shear_degrees", "grain_degrees", "up"};
+                                              "shear_degrees", "grain_degrees", "up", "seam_edges",
+                                              "seam_strain"};
   for (const auto& kv : d) {
     const auto key = kv.first.cast<std::string>();
     if (!known.count(key)) throw py::value_error("unknown fit option '" + key + "'");
@@ -50,6 +52,8 @@ FitOptions fitOptionsFrom(const py::dict& d) {
   if (d.contains("perturb_magnitude")) o.perturb.magnitude = d["perturb_magnitude"].cast<double>();
   if (d.contains("anchors")) o.perturb.anchors = d["anchors"].cast<int>();
   if (d.contains("threads")) o.threads = d["threads"].cast<int>();
+  if (d.contains("seam_edges")) o.seamEdges = d["seam_edges"].cast<std::vector<std::array<int, 2>>>();
+  if (d.contains("seam_strain")) o.seamStrain = d["seam_strain"].cast<double>();
   if (d.contains("constrained_stages")) o.constrainedFit.stages = d["constrained_stages"].cast<int>();
   if (d.contains("remesh_levels")) o.multiscale.refinement.remeshLevels = d["remesh_levels"].cast<int>();
   if (d.contains("inflation_levels"))
@@ -118,6 +122,22 @@ py::dict resultDict(const Patch& P, const FitResult& r, const Metrics& metrics) 
   return out;
 }
 
+// The options with their seam edges in P's numbering (makePatch drops unused vertices).
+FitOptions inPatchNumbering(FitOptions o, const Patch& P) {
+  if (o.seamEdges.empty()) return o;
+  int most = 0;
+  for (int v : P.inputIndex) most = std::max(most, v);
+  std::vector<int> local(static_cast<std::size_t>(most) + 1, -1);
+  for (std::size_t k = 0; k < P.inputIndex.size(); ++k) local[P.inputIndex[k]] = static_cast<int>(k);
+  for (auto& e : o.seamEdges)
+    for (int& v : e) {
+      if (v < 0 || v > most || local[v] < 0)
+        throw std::invalid_argument("seam_edges: vertex " + std::to_string(v) + " is not a vertex of the patch");
+      v = local[v];
+    }
+  return o;
+}
+
 }  // namespace
 
 void bind_fit(py::module_& m) {
@@ -158,7 +178,7 @@ void bind_fit(py::module_& m) {
           py::gil_scoped_release release;
           P = makePatch(V, F);
           try {
-            r = fit(P, o, callback);
+            r = fit(P, inPatchNumbering(o, P), callback);
           } catch (const FitError& e) {
             if (!e.bestEffort) throw;
             failure = e.what();

@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <stdexcept>
 #include <vector>
 
@@ -63,6 +64,18 @@ class Solver {
       area0_.push_back(std::abs(a));
     }
     buildPattern();
+    edgeLimit_.assign(P.topology.numEdges(), limit_);
+    if (!options.heldEdges.empty()) {
+      std::map<std::pair<int, int>, int> edgeOf;
+      const MatrixX2i& E = P.topology.edges;
+      for (int e = 0; e < E.rows(); ++e) edgeOf[std::minmax(E(e, 0), E(e, 1))] = e;
+      for (const auto& h : options.heldEdges) {
+        const auto it = edgeOf.find(std::minmax(h[0], h[1]));
+        if (it == edgeOf.end() || mIndex_[h[0]] >= 0 || mIndex_[h[1]] >= 0)
+          throw std::invalid_argument("fitWithinStrain: a held edge must be an edge between two boundary vertices");
+        edgeLimit_[it->second] = std::min(limit_, (1 - options.margin) * options.heldStrain);
+      }
+    }
   }
 
   ConstrainedFitResult run(const Progress& progress) {
@@ -70,6 +83,9 @@ class Solver {
     const Eigen::VectorXd strain0 = edgeStrains(V_, U_, P_.topology.edges);
     if (strain0.size() && !(strain0.maxCoeff() < limit_))
       throw std::invalid_argument("fitWithinStrain: the input's max strain is not below the margin");
+    for (int e = 0; e < P_.topology.numEdges(); ++e)
+      if (!(std::abs(edgeSigma(V_, U_, e)) < edgeLimit_[e]))
+        throw std::invalid_argument("fitWithinStrain: a held edge of the input is not below its margin");
     if (o_.principal && !(trianglePrincipalStrains(V_, U_, P_.F).maxCoeff() < limit_))
       throw std::invalid_argument("fitWithinStrain: the input's max principal strain is not below the margin");
     if (o_.woven.enabled() && !(wovenBarrier(V_, U_) < kInf))
@@ -140,6 +156,12 @@ class Solver {
     return f;
   }
 
+  // The barrier's strain of edge e: its 3D length over its pattern length, minus 1.
+  double edgeSigma(const MatrixX3d& V, const MatrixX2d& U, int e) const {
+    const MatrixX2i& E = P_.topology.edges;
+    return (V.row(E(e, 0)) - V.row(E(e, 1))).norm() / (U.row(E(e, 0)) - U.row(E(e, 1))).norm() - 1;
+  }
+
   // t f + barrier; +inf outside the limit or with a flipped (or collapsing) triangle of D.
   double objective(const MatrixX3d& V, const MatrixX2d& U, double t) const {
     for (int f = 0; f < P_.numFaces(); ++f)
@@ -147,12 +169,11 @@ class Solver {
     for (int f = 0; f < P_.numFaces(); ++f)
       if (upright_[f] && !(triangleNormal(V, P_.F, f).dot(reference_[f]) > 0)) return kInf;
     const MatrixX2i& E = P_.topology.edges;
-    const double s2 = limit_ * limit_;
     double barrier = 0;
     for (int e = 0; e < E.rows(); ++e) {
-      const double sigma = (V.row(E(e, 0)) - V.row(E(e, 1))).norm() / (U.row(E(e, 0)) - U.row(E(e, 1))).norm() - 1;
-      if (!(std::abs(sigma) < limit_)) return kInf;
-      barrier -= std::log1p(-sigma * sigma / s2);
+      const double sigma = edgeSigma(V, U, e);
+      if (!(std::abs(sigma) < edgeLimit_[e])) return kInf;
+      barrier -= std::log1p(-sigma * sigma / (edgeLimit_[e] * edgeLimit_[e]));
     }
     if (o_.principal) {
       const double hi2 = (1 + limit_) * (1 + limit_), lo2 = (1 - limit_) * (1 - limit_);
@@ -321,7 +342,6 @@ class Solver {
   double step(double t, double before) {
     const auto& interior = P_.topology.interiorVertices;
     const MatrixX2i& E = P_.topology.edges;
-    const double s2 = limit_ * limit_;
     Eigen::VectorXd g = Eigen::VectorXd::Zero(numDofs_);
     std::fill(H_.valuePtr(), H_.valuePtr() + H_.nonZeros(), 0.0);
     double* h = H_.valuePtr();
@@ -341,6 +361,7 @@ class Solver {
       const Eigen::Vector2d e2 = U_.row(i) - U_.row(j);
       const double l3 = e3.norm(), l2 = e2.norm();
       const double sigma = l3 / l2 - 1;
+      const double s2 = edgeLimit_[e] * edgeLimit_[e];
       const double gap = s2 - sigma * sigma;
       const double d1 = 2 * sigma / gap;                              // phi'(sigma)
       const double d2 = 2 * (s2 + sigma * sigma) / (gap * gap);       // phi''(sigma)
@@ -504,6 +525,7 @@ class Solver {
   MatrixX3d V_;
   MatrixX2d U_;
   double limit_;
+  std::vector<double> edgeLimit_;  // the edge barrier's bound per edge (lower on held edges)
   BoundaryContact contact_;
   std::vector<int> mIndex_;
   int numDofs_ = 0;

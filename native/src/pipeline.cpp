@@ -7,6 +7,7 @@
 #include <cmath>
 #include <exception>
 #include <mutex>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -34,6 +35,8 @@ ConstrainedFitOptions principalFitOptions(const FitOptions& options, int threads
   co.maxStrain = options.maxStrain;
   co.principal = true;
   co.threads = threads;
+  co.heldEdges = options.seamEdges;
+  co.heldStrain = options.seamStrain;
   return co;
 }
 
@@ -43,7 +46,46 @@ PrincipalStrainOptions projectionOptions(const FitOptions& options) {
   PrincipalStrainOptions po = options.principal;
   po.maxStrain = options.maxStrain;
   po.margin = std::max(po.margin, 2 * options.constrainedFit.margin);
+  po.heldEdges = options.seamEdges;
+  po.heldStrain = options.seamStrain;
   return po;
+}
+
+// The largest |l_D / l_M - 1| over the seam edges (0 without any).
+double maxSeamStrain(const MatrixX3d& V, const MatrixX2d& U, const FitOptions& options) {
+  double worst = 0;
+  for (const auto& e : options.seamEdges)
+    worst = std::max(worst, std::abs((U.row(e[0]) - U.row(e[1])).norm() / (V.row(e[0]) - V.row(e[1])).norm() - 1));
+  return worst;
+}
+
+// Whether every seam edge is within the projection's margin of seamStrain (the band the
+// constrained fitting can start from).
+bool seamsWithinBand(const MatrixX3d& V, const MatrixX2d& U, const FitOptions& options) {
+  return maxSeamStrain(V, U, options) <= (1 - projectionOptions(options).margin) * options.seamStrain;
+}
+
+// Guard rail for seams: every seam edge of the result within seamStrain; throws FitError otherwise.
+FitResult requireSeams(FitResult r, const FitOptions& options) {
+  const double worst = maxSeamStrain(r.V, r.U, options);
+  if (!(worst <= options.seamStrain * (1 + 1e-9))) {
+    std::ostringstream s;
+    s << "could not hold the seams' pattern lengths within " << 100 * options.seamStrain << " % of their 3D lengths "
+      << "(a seam edge is off by " << 100 * worst << " %): allow a larger strain or fit without seams";
+    throw FitError(s.str());
+  }
+  return r;
+}
+
+// P's boundary edges as seams: valid indices, each pair an edge of P's boundary loop.
+void checkSeamEdges(const Patch& P, const FitOptions& options) {
+  const std::vector<int>& loop = P.topology.boundaryLoop;
+  std::set<std::pair<int, int>> boundary;
+  for (std::size_t k = 0; k < loop.size(); ++k) boundary.insert(std::minmax(loop[k], loop[(k + 1) % loop.size()]));
+  for (const auto& e : options.seamEdges)
+    if (!boundary.count(std::minmax(e[0], e[1])))
+      throw std::invalid_argument("seam edge (" + std::to_string(e[0]) + ", " + std::to_string(e[1]) +
+                                  ") is not an edge of the patch's boundary");
 }
 
 // Guard rail: no NaN or Inf leaves fit() (finite.h names the field).
@@ -347,6 +389,11 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
   }
   if (options.strainMeasure != "triangle" && options.strainMeasure != "edge")
     throw std::invalid_argument("unknown strain measure '" + options.strainMeasure + "' (use 'triangle' or 'edge')");
+  checkSeamEdges(P, options);
+  if (!options.seamEdges.empty() && (options.woven.enabled() || runsMultiscale(P.numFaces(), options) ||
+                                     options.method == "fl" || options.strainMeasure != "triangle"))
+    throw std::invalid_argument("seams are kept by method direct or auto below the coarse-to-fine size, with "
+                                "the triangle measure and one strain limit (not woven limits) for now");
   if (options.woven.enabled()) return fitWithinWoven(P, options, callback, target);
   FitOptions edges = options;
   edges.strainMeasure = "edge";
@@ -361,7 +408,7 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
       tried = FitResult{};  // the try is an extra: a patch it cannot handle goes to method direct
       tried.ownMeshTry = "not reached";
     }
-    if (tried.ownMeshTry == "reached") return requireFinite(std::move(tried));
+    if (tried.ownMeshTry == "reached") return requireSeams(requireFinite(std::move(tried)), options);
   }
   FitResult r = fitEdges(P, edges, callback, target);
   r.strainMeasure = "edge";
@@ -372,7 +419,7 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
   r.ownMeshTry = tried.ownMeshTry;
   r.stages.insert(r.stages.begin(), tried.stages.begin(), tried.stages.end());
   r.seconds += tried.seconds;
-  return requireFinite(std::move(r));
+  return requireSeams(requireFinite(std::move(r)), options);
 }
 
 namespace {
@@ -590,7 +637,7 @@ void keepPrincipalStrain(const Patch& P, const FitOptions& options, const Progre
   const double band = (1 - co.margin) * options.maxStrain;
   MatrixX3d V = r.V;
   MatrixX2d U = r.U;
-  if (!(maxPrincipalStrain(V, U, P.F) < band)) {
+  if (!(maxPrincipalStrain(V, U, P.F) < band) || !seamsWithinBand(V, U, options)) {
     const PrincipalStrainResult p =
         projectPrincipalStrain(V, U, P.F, P.topology.isBoundaryVertex, projectionOptions(options), progress);
     if (p.converged && checkPattern(p.U, P.F).valid()) {
@@ -611,7 +658,7 @@ void keepPrincipalStrain(const Patch& P, const FitOptions& options, const Progre
     }
     r.stages.push_back(measure("principal_strain", p.iterations, secondsSince(start), P, onP, V, U, threads));
     r.stages.back().maxStrain = maxPrincipalStrain(V, U, P.F);
-    if (!(r.stages.back().maxStrain < band)) {
+    if (!(r.stages.back().maxStrain < band) || !seamsWithinBand(V, U, options)) {
       std::ostringstream s;
       s << "could not bring every triangle within the strain limit of " << 100 * options.maxStrain
         << " % in every direction (best " << 100 * r.stages.back().maxStrain
@@ -683,7 +730,7 @@ bool fitOwnMeshFrom(const Patch& P, const ClosestPointQuery& onP, const MatrixX2
   r.stages.back().maxStrain = sl.maxStrain;
   const double band = (1 - options.constrainedFit.margin) * options.maxStrain;
   const bool valid = checkPattern(sl.U, P.F).valid();
-  bool reached = sl.maxStrain < band && valid;
+  bool reached = sl.maxStrain < band && valid && seamsWithinBand(sl.V, sl.U, options);
   r.V = sl.V;
   r.U = sl.U;
   const double areaOver =

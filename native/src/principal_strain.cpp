@@ -70,6 +70,12 @@ class Projector {
     base2_ = 3 * n3;
     numDofs_ = base2_ + 2 * static_cast<int>(U.rows());
     loop_ = buildTopology(static_cast<int>(V.rows()), F).boundaryLoop;
+    for (const auto& e : o.heldEdges) {
+      if (e[0] < 0 || e[1] < 0 || e[0] >= V.rows() || e[1] >= V.rows() || !fixed[e[0]] || !fixed[e[1]])
+        throw std::invalid_argument("projectPrincipalStrain: a held edge must join two fixed vertices");
+      heldLength_.push_back((V.row(e[0]) - V.row(e[1])).norm());
+    }
+    heldWeight_.assign(o.heldEdges.size(), 1.0);
     sign_.resize(F.rows());
     minArea_.resize(F.rows());
     for (int f = 0; f < F.rows(); ++f) {
@@ -100,6 +106,8 @@ class Projector {
       bool reweighted = false;
       for (int f = 0; f < F_.rows(); ++f)
         if (strain[f] > accept_ && weight_[f] < 1e6) weight_[f] *= 2, reweighted = true;
+      for (std::size_t k = 0; k < heldWeight_.size(); ++k)
+        if (heldScaled(U_, k) > accept_ && heldWeight_[k] < 1e6) heldWeight_[k] *= 2, reweighted = true;
       if (reweighted) value = objective(V_, U_);
       const double next = step(value);
       if (!(next < value)) {
@@ -127,9 +135,29 @@ class Projector {
     return s;
   }
 
+  // Held edge k's strain |l_D / l_M - 1| in the triangles' scale (maxStrain at its bound).
+  double heldScaled(const MatrixX2d& U, std::size_t k) const {
+    const auto& e = o_.heldEdges[k];
+    return std::abs((U.row(e[0]) - U.row(e[1])).norm() / heldLength_[k] - 1) * o_.maxStrain / o_.heldStrain;
+  }
+
   double maxStrain(const MatrixX3d& V, const MatrixX2d& U) const {
     const Eigen::VectorXd s = faceStrains(V, U);
-    return s.size() ? s.maxCoeff() : 0;
+    double worst = s.size() ? s.maxCoeff() : 0;
+    for (std::size_t k = 0; k < heldLength_.size(); ++k) worst = std::max(worst, heldScaled(U, k));
+    return worst;
+  }
+
+  // Held edge k's residual and its gradient with respect to U of its first vertex (the second's
+  // is the negative).
+  std::pair<double, Eigen::Vector2d> heldResidual(const MatrixX2d& U, std::size_t k) const {
+    const auto& e = o_.heldEdges[k];
+    const Eigen::Vector2d d = U.row(e[0]) - U.row(e[1]);
+    const double length = d.norm(), x = length / heldLength_[k] - 1, band = o_.target * o_.heldStrain;
+    const double scale = o_.maxStrain / o_.heldStrain;
+    const double r = (x - std::clamp(x, -band, band)) * scale;
+    if (r == 0 || !(length > 0)) return {0.0, Eigen::Vector2d::Zero()};
+    return {r, d * (scale / (length * heldLength_[k]))};
   }
 
   // Half the sum of squared residuals; +inf where a guard fails.
@@ -141,6 +169,10 @@ class Projector {
       double squares = 0;
       for (int k = 0; k < fr.count; ++k) squares += fr.r[k] * fr.r[k];
       sum += 0.5 * weight_[f] * squares;
+    }
+    for (std::size_t k = 0; k < heldLength_.size(); ++k) {
+      const double r = heldResidual(U, k).first;
+      sum += 0.5 * heldWeight_[k] * r * r;
     }
     return sum;
   }
@@ -177,6 +209,22 @@ class Projector {
               else triplets.emplace_back(dofs[a], dofs[b], h);
             }
         }
+      }
+    }
+    for (std::size_t k = 0; k < heldLength_.size(); ++k) {
+      const auto [r, grad] = heldResidual(U_, k);
+      if (r == 0) continue;
+      const auto& e = o_.heldEdges[k];
+      const int dofs[4] = {base2_ + 2 * e[0], base2_ + 2 * e[0] + 1, base2_ + 2 * e[1], base2_ + 2 * e[1] + 1};
+      const double gr[4] = {grad.x(), grad.y(), -grad.x(), -grad.y()};
+      for (int a = 0; a < 4; ++a) {
+        g[dofs[a]] += heldWeight_[k] * r * gr[a];
+        for (int b = 0; b < 4; ++b)
+          if (dofs[b] <= dofs[a]) {
+            const double h = heldWeight_[k] * gr[a] * gr[b];
+            if (dofs[a] == dofs[b]) diag[dofs[a]] += h;
+            else triplets.emplace_back(dofs[a], dofs[b], h);
+          }
       }
     }
     double meanDiag = 0;
@@ -242,6 +290,7 @@ class Projector {
   std::vector<int> sign_;
   std::vector<double> minArea_;
   std::vector<double> weight_;  // per triangle
+  std::vector<double> heldLength_, heldWeight_;  // per held edge: its 3D length, its weight
   double damping_ = 1e-3;
 };
 

@@ -118,6 +118,31 @@ TEST(Pipeline, AutoIsTheDirectMethodWhereTheLimitIsOutOfReach) {
   for (size_t k = 0; k < direct.stages.size(); ++k) EXPECT_EQ(names[tried + k], direct.stages[k].name);
 }
 
+// Seam edges keep their pattern length within seamStrain of their 3D length, on P's own mesh
+// and through method direct; the coarse-to-fine method and woven limits refuse them.
+TEST(Pipeline, SeamEdgesKeepTheirLength) {
+  const Patch P = test::loadSample("animal_spot_side.obj");
+  const std::vector<int>& loop = P.topology.boundaryLoop;
+  FitOptions o;
+  for (std::size_t k = 0; k < loop.size() / 2; ++k) o.seamEdges.push_back({loop[k], loop[k + 1]});
+  for (const char* method : {"auto", "direct"}) {
+    o.method = method;
+    o.perturbations = 2;
+    const FitResult r = fit(P, o);
+    expectPromisesKept(P, r, o.maxStrain);
+    for (const auto& e : o.seamEdges) {
+      const double strain = (r.U.row(e[0]) - r.U.row(e[1])).norm() / (r.V.row(e[0]) - r.V.row(e[1])).norm() - 1;
+      EXPECT_LE(std::abs(strain), o.seamStrain) << method;
+    }
+  }
+  FitOptions multiscale = o;
+  multiscale.method = "multiscale";
+  EXPECT_THROW(fit(P, multiscale), std::invalid_argument);
+  FitOptions inner = o;
+  inner.seamEdges = {{P.topology.interiorVertices[0], P.topology.interiorVertices[1]}};
+  EXPECT_THROW(fit(P, inner), std::invalid_argument);
+}
+
 // A looser limit never fits worse: E / diagonal at 10 % <= at 5 % <= at 1 %.
 TEST(Pipeline, ALooserLimitNeverFitsWorse) {
   const Patch P = test::loadSample("animal_spot_side.obj");

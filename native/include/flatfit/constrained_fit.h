@@ -52,7 +52,9 @@
 // size 3 V_int + 2 V, O(B) contact and outline tests per trial step. Deterministic (sequential, fixed orderings).
 #pragma once
 
+#include <array>
 #include <string>
+#include <vector>
 
 #include "flatfit/mesh.h"
 #include "flatfit/progress.h"
@@ -86,6 +88,11 @@ struct ConstrainedFitOptions {
   // warp or weft strain or the shear angle, b its bound; wovenValues gives the gradients). The
   // input must be within those bounds too.
   WovenLimits woven;
+  // Held edges (pairs of M's boundary vertices, e.g. a seam's): the edge barrier keeps each
+  // below (1 - margin) heldStrain instead of (1 - margin) s, so its pattern length stays within
+  // heldStrain of its 3D length. The input must be within that bound too.
+  std::vector<std::array<int, 2>> heldEdges;
+  double heldStrain = 4e-4;
 };
 
 struct ConstrainedFitResult {

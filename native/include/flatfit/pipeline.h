@@ -31,6 +31,7 @@
 // Cancelled. The caller's data is never modified.
 #pragma once
 
+#include <array>
 #include <functional>
 #include <memory>
 #include <string>
@@ -104,6 +105,14 @@ struct FitOptions {
   // reach the limits, the fit within the largest isotropic limit inside them
   // (WovenLimits::isotropicEquivalent) gives the result.
   WovenLimits woven;
+  // Seams (P's boundary edges that another piece, or another part of P's boundary, is sewn to;
+  // vertex pairs in P's numbering): where given, every one's pattern length stays within
+  // seamStrain of its 3D length (|l_D / l_M - 1|), so that both sides of a seam, fitted apart,
+  // agree within twice that over any stretch of it. Kept by the projection's and the
+  // constrained fitting's held edges (principal_strain.h, constrained_fit.h) and checked on the
+  // result; the coarse-to-fine method and woven limits do not keep them yet and refuse them.
+  std::vector<std::array<int, 2>> seamEdges;
+  double seamStrain = 4e-4;
   FlMeshOptions flMesh;           // FL-mesh processing
   int flFinishIterations = 100;   // relaxation steps that finish a stalled FL mesh (0: none)
   LayoutOptions layout;           // planar layout of the FL mesh

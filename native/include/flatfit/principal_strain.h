@@ -23,6 +23,7 @@
 // result: about 1.7 s a step, which is why method multiscale does not use it yet).
 #pragma once
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -42,6 +43,12 @@ struct PrincipalStrainOptions {
   // strain or the shear angle, and a triangle's strain for the stopping rule and the weights is
   // the larger of its principal strain and its woven ratio times maxStrain.
   WovenLimits woven;
+  // Held edges (edges between two fixed vertices of M, e.g. a seam's, as vertex pairs): each
+  // one's pattern length within heldStrain of its 3D length too, |l_D / l_M - 1| <= heldStrain,
+  // by the residual (x - clamp(x, -target h, target h)) s / h with x = l_D / l_M - 1; a held
+  // edge at its bound counts like a triangle at the limit in the stopping rule and the weights.
+  std::vector<std::array<int, 2>> heldEdges;
+  double heldStrain = 4e-4;
 };
 
 struct PrincipalStrainResult {
