@@ -246,7 +246,7 @@ def test_sewn_seams_match_within_a_tenth_of_a_percent(tmp_path):
             for side in (a, b):
                 assert abs(side["pattern_length"] / seam["length"] - 1) <= 4e-4 + 1e-9
             assert abs(a["pattern_length"] - b["pattern_length"]) <= 1e-3 * seam["length"]
-            stretch = [np.linalg.norm(np.diff(np.array(s["notches"]), axis=0), axis=1) for s in (a, b)]
+            stretch = [np.diff(s["notch_pattern_arc"]) for s in (a, b)]
             assert np.all(np.abs(stretch[0] - stretch[1]) <= 1e-3 * np.diff(seam["notch_arc"]) + 1e-9)
 
 
@@ -256,3 +256,34 @@ def test_sewing_is_refused_where_the_fit_cannot_keep_it():
         core.fit_patch(V, F, seam_edges=[[14, 15]], max_strain=0.05)  # an inner edge
     with pytest.raises(ValueError, match="seams are kept"):
         core.fit_patch(V, F, seam_edges=[[0, 1]], max_strain=0.05, warp=0.01)
+
+
+def _read_obj(path):
+    V, F = [], []
+    with open(path, encoding="utf-8") as fh:
+        for line in fh:
+            if line.startswith("v "):
+                V.append([float(x) for x in line.split()[1:4]])
+            elif line.startswith("f "):
+                F.append([int(x.split("/")[0]) - 1 for x in line.split()[1:4]])
+    return np.array(V), np.array(F)
+
+
+@pytest.mark.parametrize("limit", [0.01, 0.05])
+@pytest.mark.parametrize("pieces", [2, 3])
+def test_a_garment_panel_cut_by_seams_sews_together(tmp_path, limit, pieces):
+    """The t-shirt front (cm) cut into 2 or 3 pieces by vertical seams along its triangles, fitted
+    at 1 % and 5 %: every seam's sides within 0.1 % of each other, notch pairs within 1 mm of
+    each other by arc length along their sides, each piece within the limit."""
+    V, F = _read_obj(helpers.sample_path("garment_tshirt_front_diffavatar.obj"))
+    V = V * 0.01
+    x = V[F].mean(axis=1)[:, 0]
+    label = np.searchsorted(np.quantile(x, np.linspace(0, 1, pieces + 1)[1:-1]), x)
+    r = core.fit_mesh(V, F, triangle_patch=label, max_strain=limit)
+    assert r.metrics["max_principal_strain"] <= limit
+    seams = _seams_of(r, F, tmp_path)
+    assert len(seams) >= pieces - 1
+    for seam in seams:
+        a, b = seam["sides"]
+        assert abs(a["pattern_length"] - b["pattern_length"]) <= 1e-3 * seam["length"]
+        assert np.all(np.abs(np.array(a["notch_pattern_arc"]) - b["notch_pattern_arc"]) <= 1.0)  # mm

@@ -133,6 +133,7 @@ void bind_export(py::module_& m) {
             py::list notches;
             for (const Eigen::Vector2d& n : side.notches) notches.append(py::make_tuple(n.x(), n.y()));
             e["notches"] = notches;
+            e["notch_pattern_arc"] = side.notchPatternArc;
             sides.append(e);
           }
           d["sides"] = sides;

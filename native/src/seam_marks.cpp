@@ -25,6 +25,22 @@ std::uint64_t pairKey(int a, int b) {
   return lo << 32 | hi;
 }
 
+// The length along the polyline through `points` up to `arc` mm of 3D arc (cumulative 3D
+// lengths `cum`), each segment's pattern length taken in proportion.
+double patternArcAt(const std::vector<Eigen::Vector2d>& points, const std::vector<double>& cum, double arc) {
+  double length = 0;
+  for (std::size_t j = 0; j + 1 < points.size(); ++j) {
+    const double piece = (points[j + 1] - points[j]).norm(), span = cum[j + 1] - cum[j];
+    if (arc >= cum[j + 1]) {
+      length += piece;
+    } else {
+      if (span > 0 && arc > cum[j]) length += piece * (arc - cum[j]) / span;
+      break;
+    }
+  }
+  return length;
+}
+
 // The point at `arc` mm along the polyline through `points` (cumulative 3D lengths `cum`).
 Eigen::Vector2d pointAt(const std::vector<Eigen::Vector2d>& points, const std::vector<double>& cum, double arc) {
   const std::size_t last = points.size() - 2;
@@ -150,9 +166,12 @@ std::vector<Seam> findSeams(const std::vector<PatternPiece>& pieces, const Matri
           const std::vector<double>& arc = s == 0 ? cum : reversed;
           for (std::size_t j = 0; j + 1 < side[s].size(); ++j) out.patternLength += (side[s][j + 1] - side[s][j]).norm();
           for (double t : seam.notchArc) {
-            const auto [at, normal] = along(side[s], arc, s == 0 || same ? t : seam.length - t);
+            const double own = s == 0 || same ? t : seam.length - t;  // along this side's loop
+            const auto [at, normal] = along(side[s], arc, own);
             out.notches.push_back(at);
             out.outward.push_back(normal);
+            const double fromOwnStart = patternArcAt(side[s], arc, own);
+            out.notchPatternArc.push_back(own == t ? fromOwnStart : out.patternLength - fromOwnStart);
           }
           const auto [mid, normal] = along(side[s], arc, seam.length / 2);
           out.labelPosition = mid - labelInset * normal;

@@ -80,6 +80,7 @@ TEST(SeamMarks, NotchesSitAtTheSameThreeDArcLengthOnBothSides) {
     const double out = side.piece == 0 ? 1.0 : -1.0;
     for (std::size_t k = 0; k < side.notches.size(); ++k) {
       EXPECT_NEAR((side.notches[k] - side.notches[0]).norm(), scale * seam.notchArc[k], 1e-9) << k;
+      EXPECT_NEAR(side.notchPatternArc[k], scale * seam.notchArc[k], 1e-9) << k;
       EXPECT_NEAR(side.outward[k].x(), out, 1e-12);
     }
     const PatternPiece& p = r.pieces[side.piece];

@@ -23,6 +23,7 @@ struct SeamSide {
   int piece = -1;                // index into the pieces
   std::vector<Eigen::Vector2d> notches;   // on the seam line (mm on the sheet), start to end
   std::vector<Eigen::Vector2d> outward;   // unit outward normal of the seam line at each notch
+  std::vector<double> notchPatternArc;    // mm along this side's seam line from the seam's start
   Eigen::Vector2d labelPosition{0, 0};    // inside the piece next to the seam's middle
   bool labelled = true;                   // draw the label here (a dart is labelled once)
   double patternLength = 0;      // mm, length of this side in the pattern
