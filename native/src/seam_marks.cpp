@@ -132,7 +132,8 @@ std::vector<Seam> findSeams(const std::vector<PatternPiece>& pieces, const Matri
         while (k + count < n && continues((start + count) % n)) ++count;
         k += count;
         if (!other || taken.count(pairKey(id[start], id[(start + 1) % n]))) continue;
-        // Side 0: this loop from `start`; side 1: the partners' edges, which run the other way.
+        // Both sides in the seam's order (this loop's from `start`): side 1's partner edges run
+        // against their own loop unless `same`.
         Seam seam;
         seam.label = seamLabel(static_cast<int>(seams.size()));
         seam.dart = other->piece == static_cast<int>(p);
@@ -150,31 +151,27 @@ std::vector<Seam> findSeams(const std::vector<PatternPiece>& pieces, const Matri
         const bool same = sameWay(start, *other);
         for (int j = 0; j <= count; ++j)
           side[1].push_back(b.points.row(loopB[((other->at + (same ? j : 1 - j)) % m + m) % m]).transpose());
-        if (!same) std::reverse(side[1].begin(), side[1].end());  // now in loop order of piece b
         for (int j = 0; j < count; ++j) taken.insert(pairKey(id[(start + j) % n], id[(start + j + 1) % n]));
         std::vector<double> cum{0};
         for (int j = 0; j < count; ++j) cum.push_back(cum.back() + (xyz[j + 1] - xyz[j]).norm() * mmPerUnit);
         seam.length = cum.back();
         seam.notchArc.push_back(0);
         for (int j = 1; spacing > 0 && j * spacing < seam.length - spacing / 4; ++j) seam.notchArc.push_back(j * spacing);
-        if (!closed || count < n) seam.notchArc.push_back(seam.length);
-        std::vector<double> reversed(cum.size());  // side 1's arc, from its own loop-order start
-        for (std::size_t j = 0; j < cum.size(); ++j) reversed[j] = same ? cum[j] : seam.length - cum[cum.size() - 1 - j];
+        if (!closed) seam.notchArc.push_back(seam.length);
         for (int s = 0; s < 2; ++s) {
           SeamSide& out = seam.sides[s];
           out.piece = s == 0 ? static_cast<int>(p) : other->piece;
-          const std::vector<double>& arc = s == 0 ? cum : reversed;
+          // The material is on the left of each loop: a side run against its loop has it right.
+          const double outwardSign = s == 1 && !same ? -1.0 : 1.0;
           for (std::size_t j = 0; j + 1 < side[s].size(); ++j) out.patternLength += (side[s][j + 1] - side[s][j]).norm();
           for (double t : seam.notchArc) {
-            const double own = s == 0 || same ? t : seam.length - t;  // along this side's loop
-            const auto [at, normal] = along(side[s], arc, own);
+            const auto [at, normal] = along(side[s], cum, t);
             out.notches.push_back(at);
-            out.outward.push_back(normal);
-            const double fromOwnStart = patternArcAt(side[s], arc, own);
-            out.notchPatternArc.push_back(own == t ? fromOwnStart : out.patternLength - fromOwnStart);
+            out.outward.push_back(outwardSign * normal);
+            out.notchPatternArc.push_back(patternArcAt(side[s], cum, t));
           }
-          const auto [mid, normal] = along(side[s], arc, seam.length / 2);
-          out.labelPosition = mid - labelInset * normal;
+          const auto [mid, normal] = along(side[s], cum, seam.length / 2);
+          out.labelPosition = mid - labelInset * outwardSign * normal;
           out.labelled = s == 0 || !seam.dart;
         }
         seams.push_back(std::move(seam));
