@@ -819,9 +819,7 @@ def _same_topology(patch, r) -> bool:
 
 
 def _boundary_vertices(F) -> np.ndarray:
-    e = np.sort(np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    uniq, count = np.unique(e, axis=0, return_counts=True)
-    return np.unique(uniq[count == 1])
+    return np.unique(_patches.boundary_edges(F))
 
 
 def _place_pieces(patch_list, oriented, gap):

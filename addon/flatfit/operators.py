@@ -170,13 +170,6 @@ class MeshData:
                 for p in patches.split_triangles(self.F, self.tri_label, names or self.names)]
 
 
-def _patch_boundary_edges(F) -> np.ndarray:
-    """(k, 2) local vertex pairs of the boundary edges of triangles F."""
-    e = np.sort(np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    uniq, count = np.unique(e, axis=0, return_counts=True)
-    return uniq[count == 1]
-
-
 def find_object(pointer):
     """The object whose RNA pointer is `pointer` (survives renames; None once deleted)."""
     return next((o for o in bpy.data.objects if o.as_pointer() == pointer), None)
@@ -733,7 +726,7 @@ class FitOperatorBase:
                 raise RuntimeError("the fitted mesh did not survive Blender's mesh validation")
             mesh_io.write_uv_per_loop(me, PATTERN_UV, corner32.reshape(-1, 2))
             _write_result_layers(me, job.fit_kwargs, stored, limit, strain, show)
-            mesh_io.mark_seams(me, [p.vertices[_patch_boundary_edges(p.F)] for p in out_patches])
+            mesh_io.mark_seams(me, [p.vertices[patches.boundary_edges(p.F)] for p in out_patches])
             for material in old.materials:
                 me.materials.append(material)
             label = np.repeat(np.arange(len(out_patches)), [len(p.triangles) for p in out_patches])

@@ -110,6 +110,19 @@ def split_triangles(F, triangle_label, names=None) -> list:
     return patches
 
 
+def edge_uses(F):
+    """(unique edges #E by 2 sorted vertex pairs, how many triangles of F use each)."""
+    F = np.asarray(F)
+    e = np.sort(np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    return np.unique(e, axis=0, return_counts=True)
+
+
+def boundary_edges(F) -> np.ndarray:
+    """(k, 2) sorted vertex pairs of the edges one triangle of F uses (its boundary)."""
+    edges, uses = edge_uses(F)
+    return edges[uses == 1]
+
+
 def cut_open(patch: Patch, cut_edges) -> Patch:
     """The patch cut open along darts: `cut_edges` (#E by 2 mesh vertex pairs, any order) that
     are inner edges of the patch. Around each vertex on a cut, its triangles fall into groups
@@ -127,10 +140,9 @@ def cut_open(patch: Patch, cut_edges) -> Patch:
     pos = np.minimum(pos, nv - 1)
     inside = (patch.vertices[pos] == cut_edges).all(axis=1)
     local = np.sort(pos[inside], axis=1)
-    edges = np.sort(np.stack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]], axis=1).reshape(-1, 2), axis=1)
-    key = edges[:, 0] * nv + edges[:, 1]
-    uniq, counts = np.unique(key, return_counts=True)
-    cut = set((local[:, 0] * nv + local[:, 1]).tolist()) & set(uniq[counts == 2].tolist())
+    edges, uses = edge_uses(F)
+    inner = edges[uses == 2]
+    cut = set((local[:, 0] * nv + local[:, 1]).tolist()) & set((inner[:, 0] * nv + inner[:, 1]).tolist())
     if not cut:
         return patch
     corner_face = np.repeat(np.arange(len(F)), 3)
@@ -171,11 +183,7 @@ def shared_boundary_edges(patch_list) -> list:
     """Per patch, (k, 2) local vertex pairs of its boundary edges whose mesh vertex pair is a
     boundary edge of another patch, or a second time of the same one (the two sides of a dart):
     the seams, side by side."""
-    boundary = []
-    for p in patch_list:
-        e = np.sort(np.vstack([p.F[:, [0, 1]], p.F[:, [1, 2]], p.F[:, [2, 0]]]), axis=1)
-        uniq, count = np.unique(e, axis=0, return_counts=True)
-        boundary.append(uniq[count == 1])
+    boundary = [boundary_edges(p.F) for p in patch_list]
     keys = [np.sort(p.vertices[b], axis=1) for p, b in zip(patch_list, boundary)]
     everything = np.vstack(keys) if keys else np.empty((0, 2), dtype=np.int64)
     uniq, count = np.unique(everything, axis=0, return_counts=True)
