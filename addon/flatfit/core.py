@@ -737,7 +737,9 @@ def fit_mesh(V, F, triangle_patch=None, names=None, progress=None, gap=None, wor
             return progress(stage, fraction, candidate, candidates, k, len(patch_list))
         try:
             seams = seams_of[k]
-            extra = {"seam_edges": seams} if len(seams) and _sewable(checked, len(patch.F)) else {}
+            # Where the fit cannot keep them (pipeline.h: keepsSeams) the patch is fitted unsewn.
+            sewn = len(seams) and native().keeps_seams(len(patch.F), checked)
+            extra = {"seam_edges": seams} if sewn else {}
             return fit_patch(V[patch.vertices], patch.F, progress=report, **options, **extra)
         except BaseException:
             stop.append(k)
@@ -802,14 +804,6 @@ def fit_mesh(V, F, triangle_patch=None, names=None, progress=None, gap=None, wor
         metrics=combine_metrics(parts, len(V), _diagonal(V, F)), seconds=_now() - start,
         method=checked["method"], max_strain=checked["max_strain"], F=F, remeshed=False,
         input_patches=patch_list)
-
-
-def _sewable(checked: dict, num_faces: int) -> bool:
-    """Whether a fit with these (validated) options keeps seam edges: one strain limit in
-    triangles, method direct or auto below the coarse-to-fine size (pipeline.h: seamEdges)."""
-    woven = any(key in checked for key in ("warp", "weft", "shear_degrees"))
-    return (not woven and checked["strain_measure"] == "triangle" and checked["method"] != "fl"
-            and not native().runs_multiscale(num_faces, checked["method"]))
 
 
 def _same_topology(patch, r) -> bool:

@@ -198,7 +198,8 @@ void bind_fit(py::module_& m) {
       py::arg("V"), py::arg("F"), py::arg("options") = py::dict(), py::arg("progress") = nullptr,
       "Fits a strain-controlled flattenable mesh to the patch (V, F). options: method ('fl' or "
       "'direct'), max_strain, fit_tolerance, w1, w2, bending, fit_max_steps, perturbations, seed, "
-      "perturb_magnitude, anchors, threads, constrained_stages, remesh_levels, inflation_levels. "
+      "perturb_magnitude, anchors, threads, constrained_stages, remesh_levels, inflation_levels, "
+      "seam_edges (input vertex pairs of boundary edges held to their 3D length), seam_strain. "
       "progress(stage, "
       "fraction, candidate, candidates) -> bool, False cancels (raises Cancelled). Returns V, U, F "
       "(compact: rows follow input_index), stages and metrics recomputed from the result. Raises "
@@ -206,6 +207,11 @@ void bind_fit(py::module_& m) {
       "cannot meet its promises; where only the strain limit was missed, its best_effort holds "
       "the closest valid result (the same dict, over the limit).");
 
+  m.def(
+      "keeps_seams",
+      [](int numFaces, const py::dict& options) { return keepsSeams(numFaces, fitOptionsFrom(options)); },
+      py::arg("num_faces"), py::arg("options"),
+      "whether fit() with these options keeps seam_edges on a patch of num_faces faces (else it refuses them)");
   m.def(
       "runs_multiscale",
       [](int numFaces, const std::string& method) {

@@ -390,8 +390,7 @@ FitResult fit(const Patch& P, const FitOptions& options, const ProgressCallback&
   if (options.strainMeasure != "triangle" && options.strainMeasure != "edge")
     throw std::invalid_argument("unknown strain measure '" + options.strainMeasure + "' (use 'triangle' or 'edge')");
   checkSeamEdges(P, options);
-  if (!options.seamEdges.empty() && (options.woven.enabled() || runsMultiscale(P.numFaces(), options) ||
-                                     options.method == "fl" || options.strainMeasure != "triangle"))
+  if (!options.seamEdges.empty() && !keepsSeams(P.numFaces(), options))
     throw std::invalid_argument("seams are kept by method direct or auto below the coarse-to-fine size, with "
                                 "the triangle measure and one strain limit (not woven limits) for now");
   if (options.woven.enabled()) return fitWithinWoven(P, options, callback, target);
@@ -791,6 +790,11 @@ FitResult fitOwnMesh(const Patch& P, const FitOptions& options, const ProgressCa
 
 bool runsMultiscale(int numFaces, const FitOptions& options) {
   return options.method == "multiscale" || (options.method == "auto" && numFaces > options.multiscaleAboveFaces);
+}
+
+bool keepsSeams(int numFaces, const FitOptions& options) {
+  return !options.woven.enabled() && !runsMultiscale(numFaces, options) && options.method != "fl" &&
+         options.strainMeasure == "triangle";
 }
 
 int runThreads(const FitOptions& options) {

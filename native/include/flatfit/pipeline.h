@@ -226,6 +226,11 @@ FitResult fitOwnMesh(const Patch& P, const FitOptions& options = {}, const Progr
 // above FitOptions::multiscaleAboveFaces.
 bool runsMultiscale(int numFaces, const FitOptions& options);
 
+// Whether fit() keeps FitOptions::seamEdges with these options on a patch of `numFaces` faces:
+// one limit in triangles (no woven limits), method direct or auto below the coarse-to-fine
+// size. Elsewhere it refuses them.
+bool keepsSeams(int numFaces, const FitOptions& options);
+
 // The threads a fit with these options runs on: options.threads, or all cores where it is 0.
 int runThreads(const FitOptions& options);
 
