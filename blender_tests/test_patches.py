@@ -258,24 +258,14 @@ def test_sewing_is_refused_where_the_fit_cannot_keep_it():
         core.fit_patch(V, F, seam_edges=[[0, 1]], max_strain=0.05, warp=0.01)
 
 
-def _read_obj(path):
-    V, F = [], []
-    with open(path, encoding="utf-8") as fh:
-        for line in fh:
-            if line.startswith("v "):
-                V.append([float(x) for x in line.split()[1:4]])
-            elif line.startswith("f "):
-                F.append([int(x.split("/")[0]) - 1 for x in line.split()[1:4]])
-    return np.array(V), np.array(F)
-
-
 @pytest.mark.parametrize("limit", [0.01, 0.05])
 @pytest.mark.parametrize("pieces", [2, 3])
 def test_a_garment_panel_cut_by_seams_sews_together(tmp_path, limit, pieces):
     """The t-shirt front (cm) cut into 2 or 3 pieces by vertical seams along its triangles, fitted
     at 1 % and 5 %: every seam's sides within 0.1 % of each other, notch pairs within 1 mm of
     each other by arc length along their sides, each piece within the limit."""
-    V, F = _read_obj(helpers.sample_path("garment_tshirt_front_diffavatar.obj"))
+    V, faces = helpers.read_obj(helpers.sample_path("garment_tshirt_front_diffavatar.obj"))
+    F = np.array(faces)
     V = V * 0.01
     x = V[F].mean(axis=1)[:, 0]
     label = np.searchsorted(np.quantile(x, np.linspace(0, 1, pieces + 1)[1:-1]), x)
